@@ -1,0 +1,304 @@
+//! Polygon–polygon manifolds: separating-axis test over both polygons' face normals, then a
+//! reference face, an incident face, and clipping to at most two points.
+
+use super::polygon_disk::polygon_circle;
+use super::{FeatureId, Manifold, ManifoldPoint, Pose, bounding_circles_apart};
+use crate::num::{Rot, Scalar, Vec2};
+use crate::shape::Shape;
+
+/// The manifold of polygons `a` and `b` (normal from A to B). Callers go through
+/// [`super::collide`], which fixes the argument order canonically.
+///
+/// Algorithm (Box2D 2.x `b2CollidePolygons`, after Ericson, *Real-Time Collision Detection*
+/// §5.2.1 and Catto, "Contact Manifolds", GDC 2007), specialised to regular polygons:
+///
+/// ```text
+/// d_A   = centre of B in A's frame,  q_AB = rotation of B in A's frame
+/// s_A   = max over faces k of A of  n_k·d_A − inradius_A − h_B(−n_k)      (h = support)
+/// s_B   = the same with the roles swapped
+/// if max(s_A, s_B) > skins + margin: no contact
+/// reference = A unless s_B > s_A + tol   (tol = (r_A + r_B)/4096, Box2D's 0.1·slop)
+/// incident face = face of the other polygon most anti-parallel to the reference normal
+/// clip the incident edge to the reference face's side planes  t·x ∈ [−h, h]
+/// keep clipped points whose separation (n·x − inradius − skins) ≤ margin
+/// ```
+///
+/// Regular polygons make two steps cheap. The support `h_B(u)` is found by starting at the
+/// vertex tabulated for `u`'s octant and hill-climbing (unimodal). And since every face of a
+/// regular polygon is at the same distance `inradius` from its centre, `s_k ≤ n_k·d −
+/// inradius_A − inradius_B`: the search starts at the face most aligned with `d` and walks
+/// outwards only while that bound can still beat the best separation found, which is exact
+/// (it returns the brute-force maximum) and usually visits one to three faces.
+pub fn collide<S: Scalar>(
+    a: &Shape<S>,
+    xa: &Pose<S>,
+    b: &Shape<S>,
+    xb: &Pose<S>,
+    margin: S,
+) -> Manifold<S> {
+    let d = xb.p - xa.p;
+    let skins = a.skin() + b.skin();
+    let reach = a.bounding_radius() + b.bounding_radius() + margin;
+    if bounding_circles_apart(d, reach) {
+        return Manifold::empty();
+    }
+    let d_a = xa.q.apply_inv(d); // B's centre in A's frame
+    let q_ab = xa.q.inv_mul(xb.q); // B's rotation in A's frame
+    let d_b = xb.q.apply_inv(-d); // A's centre in B's frame
+    let q_ba = q_ab.inverse();
+
+    let limit = skins + margin;
+    let (face_a, sep_a) = max_separation(a, b, d_a, q_ab);
+    if sep_a > limit {
+        return Manifold::empty();
+    }
+    let (face_b, sep_b) = max_separation(b, a, d_b, q_ba);
+    if sep_b > limit {
+        return Manifold::empty();
+    }
+
+    // Prefer A's face unless B's is clearly better (hysteresis keeps the reference stable
+    // from step to step). Clipping can cut away the deepest part of the incident edge when it
+    // lies beyond an end of the reference face (the other shape touches near a corner): then
+    // the manifold under-reports the overlap, and the other face, if it does better, is used.
+    let tol = a.tie_tolerance() + b.tie_tolerance();
+    let prefer_b = sep_b > sep_a + tol;
+    let via = |use_b: bool| -> Option<(Manifold<S>, S)> {
+        let m = if use_b {
+            // B's face is the reference: compute in B's frame, then express as A → B.
+            clip(b, face_b, a, d_b, q_ba, xb, margin).map(|mut m| {
+                m.normal = -m.normal;
+                for p in &mut m.pts[..m.count] {
+                    p.id = p.id.swapped();
+                }
+                m
+            })?
+        } else {
+            clip(a, face_a, b, d_a, q_ab, xa, margin)?
+        };
+        // How much shallower the manifold is than its axis's separation (0 when the deepest
+        // incident vertex survived clipping).
+        let lost = m.min_separation()? - ((if use_b { sep_b } else { sep_a }) - skins);
+        Some((m, lost))
+    };
+    let first = via(prefer_b);
+    if let Some((m, lost)) = first {
+        if lost <= tol {
+            return m;
+        }
+    }
+    match (first, via(!prefer_b)) {
+        (Some((m1, l1)), Some((m2, l2))) => return if l2 < l1 { m2 } else { m1 },
+        (Some((m, _)), None) | (None, Some((m, _))) => return m,
+        (None, None) => {}
+    }
+    // Neither face clips: the incident edge lies wholly beyond an end of either reference face,
+    // as when two vertices meet, or many-sided polygons meet deep near a corner. Box2D 2.x
+    // reports nothing here and lets the bodies sink through each other; report the incident
+    // vertex nearest to the reference polygon instead.
+    let (reference, face, inc, d, q, x, swap) = if prefer_b {
+        (b, face_b, a, d_b, q_ba, xb, true)
+    } else {
+        (a, face_a, b, d_a, q_ab, xa, false)
+    };
+    let mut m = nearest_incident_vertex(reference, face, inc, d, q, x, margin);
+    if swap {
+        m.normal = -m.normal;
+        for p in &mut m.pts[..m.count] {
+            p.id = p.id.swapped();
+        }
+    }
+    m
+}
+
+/// The face `k` of `p` maximising the separation of `o` along `n_k`, and that separation
+/// (between cores, skins not subtracted). `d` and `q` are `o`'s centre and rotation in `p`'s
+/// frame. See [`collide`] for the bound that makes the search short.
+pub fn max_separation<S: Scalar>(p: &Shape<S>, o: &Shape<S>, d: Vec2<S>, q: Rot<S>) -> (usize, S) {
+    let normals = p.normals();
+    let n = normals.len();
+    let base = p.inradius();
+    let eval = |k: usize| {
+        let nk = normals[k];
+        let (_, h) = o.support(q.apply_inv(-nk));
+        nk.dot(d) - base - h
+    };
+    // Upper bound of a face's separation: h_o(u) ≥ inradius_o for every unit u. A small slack
+    // covers the rounding of |u| ≠ 1 so no face that could win is ever skipped.
+    let floor_o = base + o.inradius() - o.tie_tolerance();
+    let (k0, _) = p.best_face(d);
+    let mut best_k = k0;
+    let mut best = eval(k0);
+    let half = n / 2 + 1;
+    for forward in [true, false] {
+        let mut k = k0;
+        for _ in 0..half {
+            k = if forward {
+                (k + 1) % n
+            } else {
+                (k + n - 1) % n
+            };
+            if normals[k].dot(d) - floor_o <= best {
+                break;
+            }
+            let s = eval(k);
+            if s > best {
+                best = s;
+                best_k = k;
+            }
+        }
+    }
+    (best_k, best)
+}
+
+/// Clip the incident face of `inc` against face `k` of `reference`, in the reference frame
+/// (`d`, `q`: incident centre and rotation there), and return the world manifold with the
+/// normal along the reference face normal (feature owners: reference = A, incident = B), or
+/// `None` when the incident edge lies wholly beyond an end of the reference face.
+fn clip<S: Scalar>(
+    reference: &Shape<S>,
+    k: usize,
+    inc: &Shape<S>,
+    d: Vec2<S>,
+    q: Rot<S>,
+    x_ref: &Pose<S>,
+    margin: S,
+) -> Option<Manifold<S>> {
+    let n = reference.normals()[k];
+    let t = n.perp(); // along the face, from vertex k to vertex k+1
+    let mut seg = incident_edge(reference, k, inc, d, q);
+    let h = reference.half_side();
+    let k2 = if k + 1 == reference.sides() { 0 } else { k + 1 };
+    // Side plane at vertex k: u ≥ −h; side plane at vertex k+1: u ≤ h.
+    if !clip_to_plane(&mut seg, -h, false, FeatureId::vertex(false, k))
+        || !clip_to_plane(&mut seg, h, true, FeatureId::vertex(false, k2))
+    {
+        return None;
+    }
+    let mut m = Manifold::empty();
+    m.normal = x_ref.q.apply(n);
+    for (u, w, id) in seg {
+        push_point(&mut m, reference, inc, t, n, u, w, id, x_ref, margin);
+    }
+    Some(m)
+}
+
+/// The incident edge of `inc` for face `k` of `reference` (the face of `inc` most
+/// anti-parallel to it), as two points in the face's (tangent, normal) coordinates with the
+/// ids of the incident vertices.
+fn incident_edge<S: Scalar>(
+    reference: &Shape<S>,
+    k: usize,
+    inc: &Shape<S>,
+    d: Vec2<S>,
+    q: Rot<S>,
+) -> [(S, S, FeatureId); 2] {
+    let n = reference.normals()[k];
+    let t = n.perp();
+    let (f, _) = inc.best_face(q.apply_inv(-n));
+    let f2 = if f + 1 == inc.sides() { 0 } else { f + 1 };
+    let v1 = d + q.apply(inc.vertices()[f]);
+    let v2 = d + q.apply(inc.vertices()[f2]);
+    [
+        (t.dot(v1), n.dot(v1), FeatureId::vertex(true, f)),
+        (t.dot(v2), n.dot(v2), FeatureId::vertex(true, f2)),
+    ]
+}
+
+/// The fallback when no face clips: each end of the incident edge against the reference
+/// polygon, keeping the nearer. A rounded polygon's vertex is a circle of the skin's radius,
+/// so this is the polygon–circle routine: nearest face or vertex, true distance, point midway
+/// between the surfaces. Nothing is reported if neither end is within the margin.
+fn nearest_incident_vertex<S: Scalar>(
+    reference: &Shape<S>,
+    k: usize,
+    inc: &Shape<S>,
+    d: Vec2<S>,
+    q: Rot<S>,
+    x_ref: &Pose<S>,
+    margin: S,
+) -> Manifold<S> {
+    let mut best: Option<(Vec2<S>, S, Vec2<S>, FeatureId)> = None;
+    for (_, _, id) in incident_edge(reference, k, inc, d, q) {
+        let (_, vi) = id.as_vertex().expect("incident ids are vertex ids");
+        let v = d + q.apply(inc.vertices()[vi]);
+        if let Some((normal, separation, local)) = polygon_circle(reference, v, inc.skin(), margin)
+        {
+            if best.is_none_or(|b| separation < b.1) {
+                best = Some((normal, separation, local, id));
+            }
+        }
+    }
+    let mut m = Manifold::empty();
+    if let Some((normal, separation, local, id)) = best {
+        m.normal = x_ref.q.apply(normal);
+        m.push(ManifoldPoint {
+            point: x_ref.apply(local),
+            separation,
+            id,
+        });
+    }
+    m
+}
+
+/// Add the point at face coordinates `(u, w)` if its separation is within the margin. The
+/// point is placed midway between the reference surface and the incident surface.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn push_point<S: Scalar>(
+    m: &mut Manifold<S>,
+    reference: &Shape<S>,
+    inc: &Shape<S>,
+    t: Vec2<S>,
+    n: Vec2<S>,
+    u: S,
+    w: S,
+    id: FeatureId,
+    x_ref: &Pose<S>,
+    margin: S,
+) {
+    let separation = w - reference.inradius() - reference.skin() - inc.skin();
+    if separation <= margin {
+        let w_mid = (reference.inradius() + reference.skin() + (w - inc.skin())) * S::HALF;
+        let local = t.scale(u) + n.scale(w_mid);
+        m.push(ManifoldPoint {
+            point: x_ref.apply(local),
+            separation,
+            id,
+        });
+    }
+}
+
+/// One Sutherland–Hodgman step against the side plane `u = bound` (keeping `u ≥ bound`, or
+/// `u ≤ bound` when `upper`): an outside end moves to the crossing point, which lies exactly on
+/// the plane and is named by the clipping vertex. Returns `false` when the whole segment is
+/// outside.
+fn clip_to_plane<S: Scalar>(
+    seg: &mut [(S, S, FeatureId); 2],
+    bound: S,
+    upper: bool,
+    plane_id: FeatureId,
+) -> bool {
+    let dist = |u: S| if upper { bound - u } else { u - bound };
+    let d0 = dist(seg[0].0);
+    let d1 = dist(seg[1].0);
+    let in0 = d0 >= S::ZERO;
+    let in1 = d1 >= S::ZERO;
+    if in0 && in1 {
+        return true;
+    }
+    if !in0 && !in1 {
+        return false;
+    }
+    // Exactly one end is outside; move it to the crossing point (d0 − d1 ≠ 0 here).
+    let lambda = d0.divide(d0 - d1);
+    let (_, w0, _) = seg[0];
+    let (_, w1, _) = seg[1];
+    let cross = (bound, w0 + (w1 - w0) * lambda, plane_id);
+    if in0 {
+        seg[1] = cross;
+    } else {
+        seg[0] = cross;
+    }
+    true
+}

@@ -1,0 +1,696 @@
+//! Contract: the contact manifolds of `polytap::collide` are symmetric in their arguments,
+//! exactly translation-invariant in `Fx`, invariant under a polygon's own symmetry rotation,
+//! never report a contact for shapes further apart than the margin, always report one for
+//! shapes whose cores overlap, with a depth that matches an independent brute-force
+//! separating-axis computation, points near both surfaces and a unit normal.
+//!
+//! The brute force below is written for this test only: `f64`, every edge of both polygons
+//! against every vertex, no octant tables, no hill climbing, no reference-face choice. It
+//! shares nothing with the production routine except the polygons' vertex tables.
+//!
+//! Run more cases with `PROPTEST_CASES=100000 cargo test --profile checked --test
+//! manifold_props`. Shrunk failures are kept in `tests/manifold_props.proptest-regressions`.
+#![allow(clippy::float_arithmetic)]
+
+use polytap::collide::{self, FeatureId, Manifold, Pose};
+use polytap::num::{Fx, Rot, Scalar, Vec2};
+use polytap::shape::Shape;
+use proptest::prelude::*;
+
+// ---------------------------------------------------------------------------------------------
+// Strategies
+
+#[derive(Clone)]
+struct Case {
+    a: Shape<Fx>,
+    xa: Pose<Fx>,
+    b: Shape<Fx>,
+    xb: Pose<Fx>,
+    margin: Fx,
+}
+
+impl core::fmt::Debug for Case {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let shape = |s: &Shape<Fx>| format!("{} r={} skin={}", s.kind(), s.radius(), s.skin());
+        let pose = |x: &Pose<Fx>| {
+            format!(
+                "p=({:?}, {:?}) q=({:?}, {:?})",
+                x.p.x.to_bits(),
+                x.p.y.to_bits(),
+                x.q.c.to_bits(),
+                x.q.s.to_bits()
+            )
+        };
+        write!(
+            f,
+            "Case {{ a: {} {}, b: {} {}, margin: {} }}",
+            shape(&self.a),
+            pose(&self.xa),
+            shape(&self.b),
+            pose(&self.xb),
+            self.margin
+        )
+    }
+}
+
+fn fx(x: f64) -> Fx {
+    Fx::from_f64(x)
+}
+
+/// Sides: the cap ends (3, 64) and the paper's range are over-weighted; `None` is a disk.
+fn sides() -> impl Strategy<Value = Option<u32>> {
+    prop_oneof![
+        3 => Just(Some(3u32)),
+        2 => Just(Some(4u32)),
+        3 => Just(Some(64u32)),
+        6 => (3u32..=20).prop_map(Some),
+        2 => (21u32..=64).prop_map(Some),
+        2 => Just(None),
+    ]
+}
+
+fn radius() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        6 => Just(1.0),
+        3 => 0.25f64..4.0,
+        1 => prop_oneof![Just(1.0 / 1024.0), Just(1024.0), 0.001f64..0.01, 100.0f64..1024.0],
+    ]
+}
+
+fn make_shape(n: Option<u32>, r: f64, skin_on: bool) -> Shape<Fx> {
+    match n {
+        Some(n) => Shape::polygon(n, fx(r), if skin_on { fx(r * 0.01) } else { Fx::ZERO }).unwrap(),
+        None => Shape::disk(fx(r)).unwrap(),
+    }
+}
+
+/// A common offset for both shapes: near the origin, or anywhere in the safe range ±2²⁰.
+fn common_offset() -> impl Strategy<Value = (f64, f64)> {
+    prop_oneof![
+        3 => (-50.0f64..50.0, -50.0f64..2000.0),
+        1 => (-1048000.0f64..1048000.0, -1048000.0f64..1048000.0),
+    ]
+}
+
+/// How B is placed relative to A.
+#[derive(Clone, Debug)]
+enum Placement {
+    /// Random direction, centre distance a fraction of the sum of bounding radii.
+    Random {
+        angle_turn: u64,
+        frac: f64,
+        rot_b: u64,
+    },
+    /// Faces nearly parallel: B's face anti-parallel to A's face `k` up to a tiny twist, B's
+    /// centre out along A's normal `k` at a gap around zero, slid along the face.
+    NearParallel {
+        k: u32,
+        twist: f64,
+        gap: f64,
+        slide: f64,
+    },
+    /// A vertex of B on (or very near) a vertex of A.
+    VertexOnVertex {
+        i: u32,
+        j: u32,
+        jitter: (f64, f64),
+        rot_turn: u64,
+    },
+}
+
+fn placement() -> impl Strategy<Value = Placement> {
+    prop_oneof![
+        4 => (any::<u64>(), 0.3f64..1.15, any::<u64>())
+            .prop_map(|(angle_turn, frac, rot_b)| Placement::Random { angle_turn, frac, rot_b }),
+        3 => (0u32..64, prop_oneof![Just(0.0), -1e-3f64..1e-3, -1e-7f64..1e-7],
+              prop_oneof![Just(0.0), -0.05f64..0.05, -1e-6f64..1e-6], -1.0f64..1.0)
+            .prop_map(|(k, twist, gap, slide)| Placement::NearParallel { k, twist, gap, slide }),
+        2 => (0u32..64, 0u32..64, prop_oneof![Just((0.0, 0.0)), (-1e-3f64..1e-3, -1e-3f64..1e-3)], any::<u64>())
+            .prop_map(|(i, j, jitter, rot_turn)| Placement::VertexOnVertex { i, j, jitter, rot_turn }),
+    ]
+}
+
+fn case() -> impl Strategy<Value = Case> {
+    case_with(sides())
+}
+
+/// Cases whose shape A is always a polygon.
+fn case_polygon_a() -> impl Strategy<Value = Case> {
+    case_with(sides().prop_map(|n| n.or(Some(3))))
+}
+
+fn case_with(sides_a: impl Strategy<Value = Option<u32>>) -> impl Strategy<Value = Case> {
+    (
+        sides_a,
+        sides(),
+        radius(),
+        radius(),
+        any::<bool>(),
+        any::<u64>(),
+        placement(),
+        common_offset(),
+        prop_oneof![Just(0.0), 0.0f64..0.05],
+    )
+        .prop_map(
+            |(na, nb, ra, rb, skin_on, rot_a, place, off, margin_frac)| {
+                // Keep the two radii within a factor 64 of each other (the engine's regime is
+                // monodisperse; wildly different sizes are covered by the single-shape extremes).
+                let rb = rb.clamp(ra / 64.0, ra * 64.0);
+                let a = make_shape(na, ra, skin_on);
+                let b = make_shape(nb, rb, skin_on);
+                let qa = Rot::from_turn_bits(rot_a);
+                let pa = Vec2::new(fx(off.0), fx(off.1));
+                let xa = Pose::new(pa, qa);
+                let xb = place_b(&a, &xa, &b, &place);
+                let margin = fx(margin_frac * ra.min(rb));
+                Case {
+                    a,
+                    xa,
+                    b,
+                    xb,
+                    margin,
+                }
+            },
+        )
+}
+
+fn place_b(a: &Shape<Fx>, xa: &Pose<Fx>, b: &Shape<Fx>, place: &Placement) -> Pose<Fx> {
+    let reach = a.bounding_radius() + b.bounding_radius();
+    match *place {
+        Placement::Random {
+            angle_turn,
+            frac,
+            rot_b,
+        } => {
+            let dir = Rot::<Fx>::from_turn_bits(angle_turn).x_axis();
+            Pose::new(
+                xa.p + dir.scale(reach * fx(frac)),
+                Rot::from_turn_bits(rot_b),
+            )
+        }
+        Placement::NearParallel {
+            k,
+            twist,
+            gap,
+            slide,
+        } => {
+            if a.is_disk() || b.is_disk() {
+                let dir = Rot::<Fx>::from_turns(k as i64, 64).x_axis();
+                let dist = a.radius() + b.inradius() + fx(gap);
+                return Pose::new(
+                    xa.p + xa.q.apply(dir.scale(dist)),
+                    Rot::from_turns(k as i64, 7),
+                );
+            }
+            let k = k as usize % a.sides();
+            let n = xa.q.apply(a.normals()[k]);
+            // B's face 0 (normal -y in B's frame) made anti-parallel to n: rotate B so its -y
+            // axis maps to -n, i.e. B's +y maps to n.
+            let q_align = Rot { c: n.y, s: -n.x };
+            let qb = Rot::<Fx>::from_angle(fx(twist))
+                .compose(q_align)
+                .normalized();
+            let t = n.perp();
+            let dist =
+                a.inradius() + b.inradius() + a.skin() + b.skin() + fx(gap * a.radius().to_f64());
+            let pb = xa.p + n.scale(dist) + t.scale(fx(slide) * a.half_side());
+            Pose::new(pb, qb)
+        }
+        Placement::VertexOnVertex {
+            i,
+            j,
+            jitter,
+            rot_turn,
+        } => {
+            let va = if a.is_disk() {
+                xa.p + Rot::<Fx>::from_turns(i as i64, 64)
+                    .x_axis()
+                    .scale(a.radius())
+            } else {
+                xa.apply(a.vertices()[i as usize % a.sides()])
+            };
+            let qb = Rot::from_turn_bits(rot_turn);
+            let vb_local = if b.is_disk() {
+                Vec2::new(-b.radius(), Fx::ZERO)
+            } else {
+                b.vertices()[j as usize % b.sides()]
+            };
+            let pb =
+                va - qb.apply(vb_local) + Vec2::new(fx(jitter.0), fx(jitter.1)).scale(a.radius());
+            Pose::new(pb, qb)
+        }
+    }
+}
+
+fn config() -> ProptestConfig {
+    // 1000 cases per contract by default; PROPTEST_CASES overrides (it is read here because an
+    // explicit `cases` would otherwise shadow the environment).
+    let cases = std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1000);
+    ProptestConfig {
+        cases,
+        max_shrink_iters: 4096,
+        max_global_rejects: cases * 10,
+        ..ProptestConfig::default()
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The independent brute force (f64)
+
+#[derive(Clone, Debug)]
+enum Geo {
+    Poly { verts: Vec<(f64, f64)>, skin: f64 },
+    Disk { c: (f64, f64), r: f64 },
+}
+
+fn geo(s: &Shape<Fx>, x: &Pose<Fx>) -> Geo {
+    let p = (x.p.x.to_f64(), x.p.y.to_f64());
+    if s.is_disk() {
+        return Geo::Disk {
+            c: p,
+            r: s.radius().to_f64(),
+        };
+    }
+    let (c, sn) = (x.q.c.to_f64(), x.q.s.to_f64());
+    // Normalise the rotation in f64 so the brute force uses an exact rotation.
+    let m = (c * c + sn * sn).sqrt();
+    let (c, sn) = (c / m, sn / m);
+    let verts = s
+        .vertices()
+        .iter()
+        .map(|v| {
+            let (vx, vy) = (v.x.to_f64(), v.y.to_f64());
+            (p.0 + c * vx - sn * vy, p.1 + sn * vx + c * vy)
+        })
+        .collect();
+    Geo::Poly {
+        verts,
+        skin: s.skin().to_f64(),
+    }
+}
+
+fn sub(a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
+    (a.0 - b.0, a.1 - b.1)
+}
+fn dot(a: (f64, f64), b: (f64, f64)) -> f64 {
+    a.0 * b.0 + a.1 * b.1
+}
+fn len(a: (f64, f64)) -> f64 {
+    dot(a, a).sqrt()
+}
+
+fn point_segment(p: (f64, f64), a: (f64, f64), b: (f64, f64)) -> f64 {
+    let ab = sub(b, a);
+    let t = (dot(sub(p, a), ab) / dot(ab, ab)).clamp(0.0, 1.0);
+    len(sub(p, (a.0 + t * ab.0, a.1 + t * ab.1)))
+}
+
+/// Max over the edges of `p` of the separation of `o`'s vertices from that edge's line.
+fn sat_axis_max(p: &[(f64, f64)], o: &[(f64, f64)]) -> f64 {
+    let n = p.len();
+    (0..n)
+        .map(|i| {
+            let (a, b) = (p[i], p[(i + 1) % n]);
+            let e = sub(b, a);
+            let l = len(e);
+            let nrm = (e.1 / l, -e.0 / l); // outward for a CCW polygon
+            o.iter()
+                .map(|v| dot(sub(*v, a), nrm))
+                .fold(f64::INFINITY, f64::min)
+        })
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// Signed distance between the cores: positive = gap, negative = minus the penetration depth
+/// (minimum translation distance), by brute force.
+fn core_signed_distance(a: &Geo, b: &Geo) -> f64 {
+    match (a, b) {
+        (Geo::Disk { c: ca, r: ra }, Geo::Disk { c: cb, r: rb }) => len(sub(*cb, *ca)) - ra - rb,
+        (Geo::Poly { verts, .. }, Geo::Disk { c, r })
+        | (Geo::Disk { c, r }, Geo::Poly { verts, .. }) => {
+            let n = verts.len();
+            let inside = sat_axis_max(verts, &[*c]);
+            let d = if inside <= 0.0 {
+                inside // negative distance to the nearest face line
+            } else {
+                (0..n)
+                    .map(|i| point_segment(*c, verts[i], verts[(i + 1) % n]))
+                    .fold(f64::INFINITY, f64::min)
+            };
+            d - r
+        }
+        (Geo::Poly { verts: va, .. }, Geo::Poly { verts: vb, .. }) => {
+            let sep = sat_axis_max(va, vb).max(sat_axis_max(vb, va));
+            if sep <= 0.0 {
+                return sep;
+            }
+            let mut d = f64::INFINITY;
+            for (p, q) in [(va, vb), (vb, va)] {
+                for v in q.iter() {
+                    for i in 0..p.len() {
+                        d = d.min(point_segment(*v, p[i], p[(i + 1) % p.len()]));
+                    }
+                }
+            }
+            d
+        }
+    }
+}
+
+fn skin(g: &Geo) -> f64 {
+    match g {
+        Geo::Poly { skin, .. } => *skin,
+        Geo::Disk { .. } => 0.0,
+    }
+}
+
+/// Distance from a point to a shape including its skin (0 inside).
+fn point_shape_distance(p: (f64, f64), g: &Geo) -> f64 {
+    match g {
+        Geo::Disk { c, r } => (len(sub(p, *c)) - r).max(0.0),
+        Geo::Poly { verts, skin } => {
+            if sat_axis_max(verts, &[p]) <= 0.0 {
+                return 0.0;
+            }
+            let n = verts.len();
+            let d = (0..n)
+                .map(|i| point_segment(p, verts[i], verts[(i + 1) % n]))
+                .fold(f64::INFINITY, f64::min);
+            (d - skin).max(0.0)
+        }
+    }
+}
+
+fn scale_of(c: &Case) -> f64 {
+    c.a.radius().to_f64().max(c.b.radius().to_f64())
+}
+
+/// Rounding tolerance: Q32.32 products carry 2⁻³² absolute error; the routines chain a few
+/// dozen of them on values up to the shapes' size, and the brute force rounds `Fx` vertices to
+/// f64 exactly. 1e-7 of the larger radius plus 1e-7 absolute is far above that and far below
+/// any geometric effect tested.
+fn tol(c: &Case) -> f64 {
+    1e-7 * scale_of(c) + 1e-7
+}
+
+fn manifold(c: &Case) -> Manifold<Fx> {
+    collide::collide(&c.a, &c.xa, &c.b, &c.xb, c.margin)
+}
+
+fn sorted_points(m: &Manifold<Fx>) -> Vec<(FeatureId, Vec2<Fx>, Fx)> {
+    let mut v: Vec<_> = m
+        .points()
+        .iter()
+        .map(|p| (p.id, p.point, p.separation))
+        .collect();
+    v.sort_by_key(|p| p.0);
+    v
+}
+
+// ---------------------------------------------------------------------------------------------
+// Contracts
+
+proptest! {
+    #![proptest_config(config())]
+
+    /// collide(B, A) is collide(A, B) with the normal negated and the feature owners swapped;
+    /// points and separations are the same bits.
+    #[test]
+    fn swapping_arguments_negates_the_normal_and_keeps_the_points(c in case()) {
+        let m = manifold(&c);
+        let r = collide::collide(&c.b, &c.xb, &c.a, &c.xa, c.margin);
+        prop_assert_eq!(m.count, r.count);
+        if m.count > 0 {
+            prop_assert_eq!(r.normal, -m.normal);
+            let swapped: Vec<_> = sorted_points(&r).into_iter().map(|(id, p, s)| (id.swapped(), p, s)).collect();
+            let mut swapped = swapped;
+            swapped.sort_by_key(|p| p.0);
+            prop_assert_eq!(swapped, sorted_points(&m));
+        }
+    }
+
+    /// Moving both shapes by the same fixed-point vector moves every point by exactly that
+    /// vector and changes no normal or separation bit.
+    #[test]
+    fn common_translation_moves_points_exactly_and_keeps_separations(
+        c in case(),
+        t in (-1000.0f64..1000.0, -1000.0f64..1000.0, any::<u32>(), any::<u32>()),
+    ) {
+        // A vector with arbitrary fractional bits, not just round numbers.
+        let tv = Vec2::new(
+            fx(t.0.trunc()) + Fx::from_bits(t.2 as i64),
+            fx(t.1.trunc()) + Fx::from_bits(t.3 as i64),
+        );
+        let m = manifold(&c);
+        let moved = Case {
+            xa: Pose::new(c.xa.p + tv, c.xa.q),
+            xb: Pose::new(c.xb.p + tv, c.xb.q),
+            ..c.clone()
+        };
+        let n = manifold(&moved);
+        prop_assert_eq!(m.count, n.count);
+        if m.count > 0 {
+            prop_assert_eq!(m.normal, n.normal);
+            for (p, q) in m.points().iter().zip(n.points()) {
+                prop_assert_eq!(p.id, q.id);
+                prop_assert_eq!(p.separation.to_bits(), q.separation.to_bits());
+                prop_assert_eq!(p.point + tv, q.point);
+            }
+        }
+    }
+
+    /// Rotating a regular N-gon by 2π/N about its centre maps it onto itself, so the manifold
+    /// is unchanged up to rounding: normal, points and separations within `tol` (1e-7 of the
+    /// radius), and the same number of points. The manifold is a discontinuous function of the
+    /// pose at separating-axis ties (two candidate axes within 1e-6 of each other, where a
+    /// rounding-level change may pick the other axis) and at the margin (a point within 1e-6
+    /// of the margin may drop out); those cases are excluded here and are covered by the
+    /// symmetry and translation contracts, which are exact.
+    #[test]
+    fn rotating_a_polygon_by_its_symmetry_angle_keeps_the_manifold(c in case_polygon_a()) {
+        let step = Rot::<Fx>::from_turns(1, c.a.sides() as i64);
+        let r = Case { xa: Pose::new(c.xa.p, c.xa.q.compose(step)), ..c.clone() };
+        let m = manifold(&c);
+        let n = manifold(&r);
+        prop_assume!(!near_discontinuity(&c) && !near_discontinuity(&r));
+        prop_assert_eq!(m.count, n.count, "point count changed: {:?} vs {:?}", m, n);
+        let t = tol(&c);
+        if m.count > 0 {
+            let tn = 1e-7 + 4e-9 * scale_of(&c).max(1.0) / conditioning_length(&c);
+            prop_assert!(len(sub(v(m.normal), v(n.normal))) < tn, "normal {:?} vs {:?}", m.normal, n.normal);
+            let mut a: Vec<_> = m.points().iter().map(|p| (v(p.point), p.separation.to_f64())).collect();
+            let mut b: Vec<_> = n.points().iter().map(|p| (v(p.point), p.separation.to_f64())).collect();
+            let key = |p: &((f64, f64), f64)| dot(p.0, v(m.normal).rot90());
+            a.sort_by(|x, y| key(x).total_cmp(&key(y)));
+            b.sort_by(|x, y| key(x).total_cmp(&key(y)));
+            for (p, q) in a.iter().zip(&b) {
+                prop_assert!(len(sub(p.0, q.0)) < t, "point {:?} vs {:?}", p, q);
+                prop_assert!((p.1 - q.1).abs() < t, "separation {:?} vs {:?}", p, q);
+            }
+        }
+    }
+
+    /// Shapes whose surfaces are further apart than the margin (by the brute force) get no
+    /// contact; shapes whose cores overlap always get one.
+    #[test]
+    fn contact_is_reported_exactly_when_within_the_margin(c in case()) {
+        let (ga, gb) = (geo(&c.a, &c.xa), geo(&c.b, &c.xb));
+        let surface = core_signed_distance(&ga, &gb) - skin(&ga) - skin(&gb);
+        let m = manifold(&c);
+        let t = tol(&c);
+        if surface > c.margin.to_f64() + t {
+            prop_assert!(m.is_empty(), "surfaces {} apart (margin {}) but got {:?}", surface, c.margin, m);
+        }
+        if core_signed_distance(&ga, &gb) < -t {
+            prop_assert!(!m.is_empty(), "cores overlap by {} but no contact", -core_signed_distance(&ga, &gb));
+        }
+    }
+
+    /// For touching shapes the deepest reported separation matches the brute-force signed
+    /// distance: never deeper than the true penetration (beyond the reference-face tie
+    /// tolerance), and for overlapping shapes at least `DEPTH_FRACTION` of it. Every point
+    /// lies within `max(margin, |separation|/2)` of both shapes (it is the midpoint between
+    /// the two surfaces along the normal), and the normal is unit length to 1e-8.
+    #[test]
+    fn depth_points_and_normal_are_consistent_with_the_true_overlap(c in case()) {
+        let (ga, gb) = (geo(&c.a, &c.xa), geo(&c.b, &c.xb));
+        let m = manifold(&c);
+        prop_assume!(!m.is_empty());
+        let t = tol(&c);
+        prop_assert!((len(v(m.normal)) - 1.0).abs() < 1e-8, "normal {:?}", m.normal);
+        let truth = core_signed_distance(&ga, &gb) - skin(&ga) - skin(&gb);
+        let deepest = m.min_separation().unwrap().to_f64();
+        let tie = (c.a.tie_tolerance() + c.b.tie_tolerance()).to_f64();
+        prop_assert!(deepest >= truth - tie - t, "reported {} deeper than the truth {}", deepest, truth);
+        if truth < 0.0 {
+            prop_assert!(deepest <= truth * DEPTH_FRACTION + t,
+                "reported depth {} is less than {} of the true depth {}", -deepest, DEPTH_FRACTION, -truth);
+        }
+        let mr = c.margin.to_f64();
+        for p in m.points() {
+            let q = v(p.point);
+            let allowed = mr.max(-p.separation.to_f64() * 0.5) + t;
+            for g in [&ga, &gb] {
+                let d = point_shape_distance(q, g);
+                prop_assert!(d <= allowed, "point {:?} (separation {}) is {} from a shape (margin {})", q, p.separation, d, mr);
+            }
+        }
+    }
+}
+
+/// The reported depth is at least this fraction of the true penetration depth.
+const DEPTH_FRACTION: f64 = 0.5;
+
+fn v(p: Vec2<Fx>) -> (f64, f64) {
+    (p.x.to_f64(), p.y.to_f64())
+}
+
+trait Rot90 {
+    fn rot90(self) -> Self;
+}
+impl Rot90 for (f64, f64) {
+    fn rot90(self) -> Self {
+        (-self.1, self.0)
+    }
+}
+
+/// A lower bound on the length of the vector whose direction a vertex-region normal is: the
+/// smaller radius, the shortest vertex–vertex distance, the shortest vertex–disk-centre
+/// distance.
+fn conditioning_length(c: &Case) -> f64 {
+    let mut l = c.a.radius().to_f64().min(c.b.radius().to_f64());
+    match (geo(&c.a, &c.xa), geo(&c.b, &c.xb)) {
+        (Geo::Poly { verts: va, .. }, Geo::Poly { verts: vb, .. }) => {
+            for p in &va {
+                for q in &vb {
+                    l = l.min(len(sub(*p, *q)));
+                }
+            }
+        }
+        (Geo::Poly { verts, .. }, Geo::Disk { c: cc, .. })
+        | (Geo::Disk { c: cc, .. }, Geo::Poly { verts, .. }) => {
+            for p in &verts {
+                l = l.min(len(sub(*p, cc)));
+            }
+        }
+        _ => {}
+    }
+    l
+}
+
+/// Outward unit normals of a CCW polygon's edges.
+fn edge_normals(p: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    let n = p.len();
+    (0..n)
+        .map(|i| {
+            let e = sub(p[(i + 1) % n], p[i]);
+            let l = len(e);
+            (e.1 / l, -e.0 / l)
+        })
+        .collect()
+}
+
+fn top_two_close(mut xs: Vec<f64>, eps: f64) -> bool {
+    xs.sort_by(|a, b| b.total_cmp(a));
+    xs.len() >= 2 && (xs[0] - xs[1]).abs() < eps
+}
+
+/// Whether the case sits within 1e-6 (of the larger radius) of a place where the manifold is
+/// discontinuous in the pose: a tie between two faces of one polygon, a vertex on a side plane
+/// of a reference face, the reference-face hysteresis boundary, a tie between two incident
+/// faces, two vertices within 1e-3 of each other (a corner-to-corner normal is then the
+/// direction of a tiny vector), a disk centre on a face/vertex region boundary, or a point at
+/// the margin cut-off.
+fn near_discontinuity(c: &Case) -> bool {
+    let eps = 1e-6 * scale_of(c);
+    let (ga, gb) = (geo(&c.a, &c.xa), geo(&c.b, &c.xb));
+    match (&ga, &gb) {
+        (Geo::Poly { verts: va, .. }, Geo::Poly { verts: vb, .. }) => {
+            for (p, o) in [(va, vb), (vb, va)] {
+                let seps: Vec<f64> = edge_normals(p)
+                    .into_iter()
+                    .enumerate()
+                    .map(|(i, nrm)| {
+                        o.iter()
+                            .map(|v| dot(sub(*v, p[i]), nrm))
+                            .fold(f64::INFINITY, f64::min)
+                    })
+                    .collect();
+                // A tie between two faces of one polygon changes the face chosen for it.
+                if top_two_close(seps.clone(), eps) {
+                    return true;
+                }
+                // A vertex of the other polygon on a side plane of this polygon's best face:
+                // there the clipped segment appears or vanishes.
+                let k = (0..seps.len())
+                    .max_by(|&i, &j| seps[i].total_cmp(&seps[j]))
+                    .unwrap();
+                let (e0, e1) = (p[k], p[(k + 1) % p.len()]);
+                let e = sub(e1, e0);
+                let l = len(e);
+                if o.iter().any(|v| {
+                    let u = dot(sub(*v, e0), (e.0 / l, e.1 / l));
+                    u.abs() < eps || (u - l).abs() < eps
+                }) {
+                    return true;
+                }
+            }
+            // Two vertices almost touching: a corner-to-corner normal is the direction of their
+            // (tiny) difference vector, ill-conditioned at the rounding level.
+            if va
+                .iter()
+                .any(|p| vb.iter().any(|q| len(sub(*p, *q)) < 1e-3 * scale_of(c)))
+            {
+                return true;
+            }
+            let tie = (c.a.tie_tolerance() + c.b.tie_tolerance()).to_f64();
+            let (sa, sb) = (sat_axis_max(va, vb), sat_axis_max(vb, va));
+            if ((sb - sa) - tie).abs() < eps {
+                return true;
+            }
+            let m = manifold(c);
+            if m.count > 0 {
+                let n = v(m.normal);
+                for (p, sign) in [(va, 1.0), (vb, -1.0)] {
+                    let al = edge_normals(p)
+                        .into_iter()
+                        .map(|e| sign * dot(e, n))
+                        .collect();
+                    if top_two_close(al, 1e-6) {
+                        return true;
+                    }
+                }
+            }
+        }
+        (Geo::Poly { verts, .. }, Geo::Disk { c: cc, .. })
+        | (Geo::Disk { c: cc, .. }, Geo::Poly { verts, .. }) => {
+            let normals = edge_normals(verts);
+            let seps = normals
+                .iter()
+                .enumerate()
+                .map(|(i, nrm)| dot(sub(*cc, verts[i]), *nrm))
+                .collect();
+            if top_two_close(seps, eps) {
+                return true;
+            }
+            let n = verts.len();
+            for i in 0..n {
+                let e = sub(verts[(i + 1) % n], verts[i]);
+                let l = len(e);
+                let u = dot(sub(*cc, verts[i]), (e.0 / l, e.1 / l));
+                if u.abs() < eps || (u - l).abs() < eps {
+                    return true;
+                }
+            }
+        }
+        _ => {}
+    }
+    let margin = c.margin.to_f64();
+    let wide = collide::collide(&c.a, &c.xa, &c.b, &c.xb, c.margin + c.a.radius());
+    wide.points()
+        .iter()
+        .any(|p| (p.separation.to_f64() - margin).abs() < eps)
+}
