@@ -63,6 +63,24 @@ fn offset_fraction(b: &mut Bytes) -> Fx {
 /// Decode two shapes, two poses (B placed near A so contacts are common) and a margin; collide
 /// them both ways and check the manifold invariants.
 pub fn check_sat(data: &[u8]) -> Result<(), String> {
+    let (sa, xa, sb, xb, margin) = decode_sat(data);
+    let m = collide::collide(&sa, &xa, &sb, &xb, margin);
+    check_manifold(&m, &sa, &xa, &sb, &xb, margin)?;
+    let r = collide::collide(&sb, &xb, &sa, &xa, margin);
+    check_manifold(&r, &sb, &xb, &sa, &xa, margin)?;
+    // Two identical shapes at the identical pose have no "from A to B"; any normal is right
+    // and the two calls are literally the same computation.
+    let identical = sa == sb && xa == xb;
+    if !identical && r != m.flipped() {
+        return Err(format!(
+            "collide(B, A) is not the flip of collide(A, B):\n{m:?}\n{r:?}"
+        ));
+    }
+    Ok(())
+}
+
+/// The input `check_sat` decodes from bytes: two shapes, their poses and a margin.
+pub fn decode_sat(data: &[u8]) -> (Shape<Fx>, Pose<Fx>, Shape<Fx>, Pose<Fx>, Fx) {
     let mut b = Bytes { data, at: 0 };
     let sa = shape(&mut b);
     let sb = shape(&mut b);
@@ -77,21 +95,7 @@ pub fn check_sat(data: &[u8]) -> Result<(), String> {
     );
     let far = b.u8() == 0xff; // occasionally anywhere, to exercise far-apart rejection
     let pb = if far { position(&mut b) } else { pa + off };
-    let (xa, xb) = (Pose::new(pa, qa), Pose::new(pb, qb));
-
-    let m = collide::collide(&sa, &xa, &sb, &xb, margin);
-    check_manifold(&m, &sa, &xa, &sb, &xb, margin)?;
-    let r = collide::collide(&sb, &xb, &sa, &xa, margin);
-    check_manifold(&r, &sb, &xb, &sa, &xa, margin)?;
-    // Two identical shapes at the identical pose have no "from A to B"; any normal is right
-    // and the two calls are literally the same computation.
-    let identical = sa == sb && xa == xb;
-    if !identical && r != m.flipped() {
-        return Err(format!(
-            "collide(B, A) is not the flip of collide(A, B):\n{m:?}\n{r:?}"
-        ));
-    }
-    Ok(())
+    (sa, Pose::new(pa, qa), sb, Pose::new(pb, qb), margin)
 }
 
 fn check_manifold(
@@ -121,7 +125,9 @@ fn check_manifold(
             ));
         }
         for (s, x) in [(sa, xa), (sb, xb)] {
-            let reach = s.bounding_radius() + margin - p.separation;
+            // The point is midway between the surfaces: within |separation| of each (plus
+            // rounding) beyond the bounding circle.
+            let reach = s.bounding_radius() + p.separation.abs() + Fx::from_bits(64);
             let d = p.point - x.p;
             if d.max_abs() > reach {
                 return Err(format!(

@@ -3,8 +3,19 @@
 //! polygons" — and for regenerating that paper's figures exactly.
 #![deny(clippy::float_arithmetic)]
 
+pub mod broadphase;
 pub mod collide;
+pub mod config;
+pub mod contact;
+pub mod container;
 #[doc(hidden)]
 pub mod fuzzing;
+pub mod measure;
 pub mod num;
+pub mod protocol;
+pub mod rng;
+pub mod scenes;
 pub mod shape;
+pub mod solver;
+pub mod state;
+pub mod world;

@@ -22,6 +22,9 @@ pub fn collide<S: Scalar>(
         .normalize_and_length()
         .unwrap_or((Vec2::new(S::ZERO, S::ONE), S::ZERO));
     let separation = dist - a.radius() - b.radius();
+    if separation > margin {
+        return Manifold::empty(); // the squared filter passed on rounding; the length decides
+    }
     let mut m = Manifold::empty();
     m.normal = normal;
     let along = a.radius() + separation * S::HALF;

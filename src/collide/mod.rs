@@ -64,36 +64,53 @@ impl<S: Scalar> Pose<S> {
 
 /// Which features produced a manifold point.
 ///
-/// Polygon points are named by the vertex that generates them: either a vertex of the
-/// incident polygon lying inside the reference face, or a vertex of the reference face whose
-/// side plane clipped the incident edge. Naming by vertex (not by reference face) keeps the
-/// id the same when two nearly parallel faces swap the reference role, so warm starting
-/// survives the swap. Single-point manifolds (anything with a disk) have the id `SINGLE`.
+/// A polygon–polygon point from clipping is named by the *pair of faces* in contact (face `fa`
+/// of A, face `fb` of B) and by which *end* of the contact segment it is at (0 = the end
+/// further back along A's face tangent). Neither depends on which of the two faces is the
+/// reference or on whether the point came from an incident vertex or from clipping at a side
+/// plane, so the id survives the two things that flip under rounding noise in a resting pile
+/// of aligned polygons: the reference role of two parallel faces, and the naming of a point at
+/// a face end where vertices of both polygons coincide.
+///
+/// Points that are not face pairs (polygon–wall contacts, the rare nearest-vertex fallback)
+/// are named by a vertex of A or of B; single-point manifolds with a disk have `SINGLE`.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Default)]
 pub struct FeatureId(pub u16);
 
 impl FeatureId {
     /// The only point of a one-point manifold.
     pub const SINGLE: FeatureId = FeatureId(0xffff);
+    const VERTEX: u16 = 0x8000;
     const OWNER_B: u16 = 0x100;
 
     /// Vertex `index` of shape A (`owner_b == false`) or of shape B.
     #[inline]
     pub fn vertex(owner_b: bool, index: usize) -> FeatureId {
-        FeatureId(if owner_b { Self::OWNER_B } else { 0 } | index as u16)
+        FeatureId(Self::VERTEX | if owner_b { Self::OWNER_B } else { 0 } | index as u16)
+    }
+    /// The point at end `end` (0 or 1, along A's face tangent) of the contact between face
+    /// `fa` of A and face `fb` of B.
+    #[inline]
+    pub fn faces(fa: usize, fb: usize, end: u16) -> FeatureId {
+        FeatureId(fa as u16 | (fb as u16) << 6 | end << 12)
     }
     /// The same feature seen with A and B swapped.
     #[inline]
     pub fn swapped(self) -> FeatureId {
         if self == Self::SINGLE {
             self
-        } else {
+        } else if self.0 & Self::VERTEX != 0 {
             FeatureId(self.0 ^ Self::OWNER_B)
+        } else {
+            // Faces swap roles, and B's tangent runs opposite to A's, so the ends swap too.
+            let (fa, fb, end) = (self.0 & 0x3f, (self.0 >> 6) & 0x3f, (self.0 >> 12) & 1);
+            FeatureId(fb | fa << 6 | (1 - end) << 12)
         }
     }
     /// `Some((owner_is_b, vertex))` for a vertex id.
     pub fn as_vertex(self) -> Option<(bool, usize)> {
-        (self != Self::SINGLE).then_some((self.0 & Self::OWNER_B != 0, (self.0 & 0xff) as usize))
+        (self != Self::SINGLE && self.0 & Self::VERTEX != 0)
+            .then_some((self.0 & Self::OWNER_B != 0, (self.0 & 0xff) as usize))
     }
 }
 

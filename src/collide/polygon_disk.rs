@@ -72,8 +72,13 @@ pub(crate) fn polygon_circle<S: Scalar>(
     if e.max_abs() > lim || e.length_squared() > lim * lim {
         return None;
     }
-    // e ≠ 0: a centre on a vertex is in the face region.
+    // e ≠ 0: a centre on a vertex is in the face region. The squared test above is only a
+    // cheap filter (small squares lose relative precision in Fx); the margin is decided on the
+    // accurate length.
     let (normal, dist) = e.normalize_and_length()?;
+    if dist - total > margin {
+        return None;
+    }
     let along = (p.skin() + dist - radius) * S::HALF;
     Some((normal, dist - total, v + normal.scale(along)))
 }

@@ -65,16 +65,13 @@ pub fn collide<S: Scalar>(
     let prefer_b = sep_b > sep_a + tol;
     let via = |use_b: bool| -> Option<(Manifold<S>, S)> {
         let m = if use_b {
-            // B's face is the reference: compute in B's frame, then express as A → B.
-            clip(b, face_b, a, d_b, q_ba, xb, margin).map(|mut m| {
+            // B's face is the reference: compute in B's frame, then point the normal A → B.
+            clip(b, face_b, a, d_b, q_ba, xb, margin, false).map(|mut m| {
                 m.normal = -m.normal;
-                for p in &mut m.pts[..m.count] {
-                    p.id = p.id.swapped();
-                }
                 m
             })?
         } else {
-            clip(a, face_a, b, d_a, q_ab, xa, margin)?
+            clip(a, face_a, b, d_a, q_ab, xa, margin, true)?
         };
         // How much shallower the manifold is than its axis's separation (0 when the deepest
         // incident vertex survived clipping).
@@ -96,17 +93,14 @@ pub fn collide<S: Scalar>(
     // as when two vertices meet, or many-sided polygons meet deep near a corner. Box2D 2.x
     // reports nothing here and lets the bodies sink through each other; report the incident
     // vertex nearest to the reference polygon instead.
-    let (reference, face, inc, d, q, x, swap) = if prefer_b {
-        (b, face_b, a, d_b, q_ba, xb, true)
+    let (reference, face, inc, d, q, x) = if prefer_b {
+        (b, face_b, a, d_b, q_ba, xb)
     } else {
-        (a, face_a, b, d_a, q_ab, xa, false)
+        (a, face_a, b, d_a, q_ab, xa)
     };
-    let mut m = nearest_incident_vertex(reference, face, inc, d, q, x, margin);
-    if swap {
+    let mut m = nearest_incident_vertex(reference, face, inc, d, q, x, margin, !prefer_b);
+    if prefer_b {
         m.normal = -m.normal;
-        for p in &mut m.pts[..m.count] {
-            p.id = p.id.swapped();
-        }
     }
     m
 }
@@ -153,8 +147,10 @@ pub fn max_separation<S: Scalar>(p: &Shape<S>, o: &Shape<S>, d: Vec2<S>, q: Rot<
 
 /// Clip the incident face of `inc` against face `k` of `reference`, in the reference frame
 /// (`d`, `q`: incident centre and rotation there), and return the world manifold with the
-/// normal along the reference face normal (feature owners: reference = A, incident = B), or
-/// `None` when the incident edge lies wholly beyond an end of the reference face.
+/// normal along the reference face normal, or `None` when the incident edge lies wholly beyond
+/// an end of the reference face. `ref_is_a` says which of the caller's shapes the reference
+/// is, for the feature ids.
+#[allow(clippy::too_many_arguments)]
 fn clip<S: Scalar>(
     reference: &Shape<S>,
     k: usize,
@@ -163,52 +159,67 @@ fn clip<S: Scalar>(
     q: Rot<S>,
     x_ref: &Pose<S>,
     margin: S,
+    ref_is_a: bool,
 ) -> Option<Manifold<S>> {
     let n = reference.normals()[k];
     let t = n.perp(); // along the face, from vertex k to vertex k+1
-    let mut seg = incident_edge(reference, k, inc, d, q);
+    let (f, edge) = incident_edge(reference, k, inc, d, q);
+    let mut seg = edge.map(|(u, w, _)| (u, w));
     let h = reference.half_side();
-    let k2 = if k + 1 == reference.sides() { 0 } else { k + 1 };
     // Side plane at vertex k: u ≥ −h; side plane at vertex k+1: u ≤ h.
-    if !clip_to_plane(&mut seg, -h, false, FeatureId::vertex(false, k))
-        || !clip_to_plane(&mut seg, h, true, FeatureId::vertex(false, k2))
-    {
+    if !clip_to_plane(&mut seg, -h, false) || !clip_to_plane(&mut seg, h, true) {
         return None;
     }
+    // The incident edge runs against the reference tangent, so entry 1 is the end further
+    // back along the reference face (end 0 in its order) and entry 0 the end further on;
+    // along A's tangent the order is the same if the reference is A, reversed if it is B.
+    let (fa, fb) = if ref_is_a { (k, f) } else { (f, k) };
     let mut m = Manifold::empty();
     m.normal = x_ref.q.apply(n);
-    for (u, w, id) in seg {
-        push_point(&mut m, reference, inc, t, n, u, w, id, x_ref, margin);
+    for (entry, (u, w)) in seg.into_iter().enumerate() {
+        let end_ref = 1 - entry as u16;
+        let end_a = if ref_is_a { end_ref } else { 1 - end_ref };
+        push_point(
+            &mut m,
+            reference,
+            inc,
+            t,
+            n,
+            u,
+            w,
+            FeatureId::faces(fa, fb, end_a),
+            x_ref,
+            margin,
+        );
     }
     Some(m)
 }
 
-/// The incident edge of `inc` for face `k` of `reference` (the face of `inc` most
-/// anti-parallel to it), as two points in the face's (tangent, normal) coordinates with the
-/// ids of the incident vertices.
+/// The incident face of `inc` for face `k` of `reference` (the face of `inc` most
+/// anti-parallel to it) and its two ends in the reference face's (tangent, normal)
+/// coordinates, with the incident vertex indices.
 fn incident_edge<S: Scalar>(
     reference: &Shape<S>,
     k: usize,
     inc: &Shape<S>,
     d: Vec2<S>,
     q: Rot<S>,
-) -> [(S, S, FeatureId); 2] {
+) -> (usize, [(S, S, usize); 2]) {
     let n = reference.normals()[k];
     let t = n.perp();
     let (f, _) = inc.best_face(q.apply_inv(-n));
     let f2 = if f + 1 == inc.sides() { 0 } else { f + 1 };
     let v1 = d + q.apply(inc.vertices()[f]);
     let v2 = d + q.apply(inc.vertices()[f2]);
-    [
-        (t.dot(v1), n.dot(v1), FeatureId::vertex(true, f)),
-        (t.dot(v2), n.dot(v2), FeatureId::vertex(true, f2)),
-    ]
+    (f, [(t.dot(v1), n.dot(v1), f), (t.dot(v2), n.dot(v2), f2)])
 }
 
 /// The fallback when no face clips: each end of the incident edge against the reference
 /// polygon, keeping the nearer. A rounded polygon's vertex is a circle of the skin's radius,
 /// so this is the polygon–circle routine: nearest face or vertex, true distance, point midway
-/// between the surfaces. Nothing is reported if neither end is within the margin.
+/// between the surfaces. Nothing is reported if neither end is within the margin. The point is
+/// named by the incident vertex.
+#[allow(clippy::too_many_arguments)]
 fn nearest_incident_vertex<S: Scalar>(
     reference: &Shape<S>,
     k: usize,
@@ -217,15 +228,15 @@ fn nearest_incident_vertex<S: Scalar>(
     q: Rot<S>,
     x_ref: &Pose<S>,
     margin: S,
+    ref_is_a: bool,
 ) -> Manifold<S> {
     let mut best: Option<(Vec2<S>, S, Vec2<S>, FeatureId)> = None;
-    for (_, _, id) in incident_edge(reference, k, inc, d, q) {
-        let (_, vi) = id.as_vertex().expect("incident ids are vertex ids");
+    for (_, _, vi) in incident_edge(reference, k, inc, d, q).1 {
         let v = d + q.apply(inc.vertices()[vi]);
         if let Some((normal, separation, local)) = polygon_circle(reference, v, inc.skin(), margin)
         {
             if best.is_none_or(|b| separation < b.1) {
-                best = Some((normal, separation, local, id));
+                best = Some((normal, separation, local, FeatureId::vertex(ref_is_a, vi)));
             }
         }
     }
@@ -271,14 +282,8 @@ fn push_point<S: Scalar>(
 
 /// One Sutherland–Hodgman step against the side plane `u = bound` (keeping `u ≥ bound`, or
 /// `u ≤ bound` when `upper`): an outside end moves to the crossing point, which lies exactly on
-/// the plane and is named by the clipping vertex. Returns `false` when the whole segment is
-/// outside.
-fn clip_to_plane<S: Scalar>(
-    seg: &mut [(S, S, FeatureId); 2],
-    bound: S,
-    upper: bool,
-    plane_id: FeatureId,
-) -> bool {
+/// the plane. Returns `false` when the whole segment is outside.
+fn clip_to_plane<S: Scalar>(seg: &mut [(S, S); 2], bound: S, upper: bool) -> bool {
     let dist = |u: S| if upper { bound - u } else { u - bound };
     let d0 = dist(seg[0].0);
     let d1 = dist(seg[1].0);
@@ -292,9 +297,8 @@ fn clip_to_plane<S: Scalar>(
     }
     // Exactly one end is outside; move it to the crossing point (d0 − d1 ≠ 0 here).
     let lambda = d0.divide(d0 - d1);
-    let (_, w0, _) = seg[0];
-    let (_, w1, _) = seg[1];
-    let cross = (bound, w0 + (w1 - w0) * lambda, plane_id);
+    let (w0, w1) = (seg[0].1, seg[1].1);
+    let cross = (bound, w0 + (w1 - w0) * lambda);
     if in0 {
         seg[1] = cross;
     } else {

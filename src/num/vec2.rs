@@ -64,25 +64,24 @@ impl<S: Scalar> Vec2<S> {
         self.length_squared().sqrt()
     }
     /// The unit vector along `self` and `|self|`, or `None` for the zero vector. The vector is
-    /// first scaled by exact powers of 16 until its largest component is in [1, 16), so that in
+    /// first scaled by exact powers of two until its largest component is in [1, 2), so that in
     /// `Fx` the squared length keeps full relative precision (a vector of length 10⁻³ would
     /// otherwise square to a number with 10 significant bits) and so does the reciprocal of the
-    /// length. Uses `sqrt` and one division: per contact, not per iteration.
+    /// length (|v| < 2.9, so 1/|v| carries a relative error below 7 × 10⁻¹⁰). Uses `sqrt` and
+    /// one division: per contact, not per iteration.
     pub fn normalize_and_length(self) -> Option<(Self, S)> {
         if self.max_abs() == S::ZERO {
             return None;
         }
-        let sixteen = S::from_int(16);
-        let sixteenth = S::QUARTER * S::QUARTER;
         let mut v = self;
         let mut to_true = S::ONE; // |self| = |v| · to_true
         while v.max_abs() < S::ONE {
-            v = v.scale(sixteen);
-            to_true *= sixteenth;
+            v = v.scale(S::TWO);
+            to_true *= S::HALF;
         }
-        while v.max_abs() >= sixteen {
-            v = v.scale(sixteenth);
-            to_true *= sixteen;
+        while v.max_abs() >= S::TWO {
+            v = v.scale(S::HALF);
+            to_true *= S::TWO;
         }
         let l = v.length();
         Some((v.scale(l.recip()), l * to_true))

@@ -1,0 +1,355 @@
+//! The world's parameters: gravity, materials (a pair table), the box, solver knobs, the rest
+//! criterion and the state bounds, each with the paper's value (or Box2D 2.x's, where the
+//! paper relies on the library's default) and a validation that names the bad value and says
+//! what is allowed. Built from a scene file by `scene.rs`; the solver never reads a file.
+
+use crate::num::{Scalar, Vec2};
+use core::fmt;
+
+/// Friction and restitution of one pair type. Static and dynamic friction are equal (the
+/// paper: μs = μd), as in Box2D.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct Material<S> {
+    /// Coulomb friction coefficient μ ≥ 0.
+    pub friction: S,
+    /// Normal restitution ε ∈ [0, 1].
+    pub restitution: S,
+}
+
+/// The pair table: particle–particle and particle–wall values are given directly (no mixing
+/// rule; Box2D 2.x would mix √(μ₁μ₂) and max(ε₁, ε₂), which cannot produce the paper's pair).
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct Materials<S> {
+    pub particle_particle: Material<S>,
+    pub particle_wall: Material<S>,
+}
+
+impl<S: Scalar> Materials<S> {
+    /// μ = 0.5 / ε = 0.058 between particles, μ = 0.07 / ε = 0.058 against the box.
+    pub fn paper() -> Self {
+        Materials {
+            particle_particle: Material {
+                friction: S::from_f64(0.5),
+                restitution: S::from_f64(0.058),
+            },
+            particle_wall: Material {
+                friction: S::from_f64(0.07),
+                restitution: S::from_f64(0.058),
+            },
+        }
+    }
+}
+
+/// The box: a floor and two side walls (half-planes) that move together, vertically only.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct BoxSpec<S> {
+    /// Inner width; the walls are the planes x = 0 and x = width.
+    pub width: S,
+    /// Height of the side walls above the floor (the box has no ceiling; a particle above it is
+    /// out of bounds).
+    pub height: S,
+    /// Rounding radius of the walls and floor, like a Box2D polygon's skin.
+    pub wall_skin: S,
+}
+
+impl<S: Scalar> BoxSpec<S> {
+    /// 24.8 × 2000, walls with Box2D's polygon skin of 0.01.
+    pub fn paper() -> Self {
+        BoxSpec {
+            width: S::from_f64(24.8),
+            height: S::from_int(2000),
+            wall_skin: S::from_f64(0.01),
+        }
+    }
+}
+
+/// Every knob of the contact solver. Defaults (`paper`) are the paper's δt and iteration count
+/// and Box2D 2.x's constants in the paper's units (r = 1, g = 1); see ARCHITECTURE.md.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct SolverParams<S> {
+    /// Time step δt. Paper: 0.025·√(d/g) with d = 2r, i.e. 0.025·√2 ≈ 0.035355.
+    pub dt: S,
+    /// Velocity sweeps per step. Paper: "typically 20".
+    pub velocity_iterations: u32,
+    /// Position-correction sweeps per step (at most; they stop early once every contact is
+    /// within 3 slops). Box2D 2.0 used one count for both; the paper's 20 is taken for both.
+    pub position_iterations: u32,
+    /// Penetration allowed before position correction pushes (b2_linearSlop = 0.005).
+    pub linear_slop: S,
+    /// Fraction of the remaining overlap corrected per position sweep (b2_baumgarte = 0.2).
+    pub baumgarte: S,
+    /// Largest position correction of one contact in one sweep (b2_maxLinearCorrection = 0.2).
+    pub max_linear_correction: S,
+    /// Restitution acts only on impacts faster than this (b2_velocityThreshold = 1.0).
+    pub restitution_threshold: S,
+    /// Contact points are kept up to this positive separation (speculative, so resting
+    /// contacts keep their warm-start impulses). Box2D 2.x has none; 2 × slop = 0.01.
+    pub contact_margin: S,
+    /// Largest displacement of a body in one step (b2_maxTranslation = 2.0).
+    pub max_translation: S,
+    /// Largest rotation of a body in one step (b2_maxRotation = π/2).
+    pub max_rotation: S,
+    /// Solve the two normal impulses of a two-point manifold together (Box2D 2.x block
+    /// solver, on by default there).
+    pub block_solver: bool,
+}
+
+impl<S: Scalar> SolverParams<S> {
+    pub fn paper() -> Self {
+        SolverParams {
+            dt: S::from_f64(0.035_355_339_059_327_376),
+            velocity_iterations: 20,
+            position_iterations: 20,
+            linear_slop: S::from_f64(0.005),
+            baumgarte: S::from_f64(0.2),
+            max_linear_correction: S::from_f64(0.2),
+            restitution_threshold: S::ONE,
+            contact_margin: S::from_f64(0.01),
+            max_translation: S::TWO,
+            max_rotation: S::PI * S::HALF,
+            block_solver: true,
+        }
+    }
+}
+
+/// When a pile counts as at rest: every particle's speed |v| ≤ `linear` and rim speed
+/// r·|ω| ≤ `angular`, continuously for `duration` time units. Box2D 2.x puts a body to sleep
+/// after b2_timeToSleep = 0.5 s below b2_linearSleepTolerance = 0.01 m/s and
+/// b2_angularSleepTolerance = 2°/s; in the paper's units (r = 1) those are the defaults, with
+/// the angular tolerance applied to the rim speed (0.0349 r/time) so it means the same for
+/// every particle size.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct RestCriterion<S> {
+    pub linear: S,
+    pub angular: S,
+    pub duration: S,
+}
+
+impl<S: Scalar> RestCriterion<S> {
+    pub fn paper() -> Self {
+        RestCriterion {
+            linear: S::from_f64(0.01),
+            angular: S::from_f64(0.034_906_585_039_886_59), // 2°/s in rad/s, times r = 1
+            duration: S::HALF,
+        }
+    }
+}
+
+/// State bounds checked every step: beyond them the world stops with an error naming the body
+/// and the step, long before any Q32.32 quantity could overflow.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct Bounds<S> {
+    /// Largest |vx|, |vy| of any particle.
+    pub max_speed: S,
+    /// Largest |ω| of any particle.
+    pub max_angular_speed: S,
+    /// How far outside the box (beyond walls, below the floor, above the wall tops) a centre
+    /// may be before it counts as escaped.
+    pub escape_margin: S,
+}
+
+impl<S: Scalar> Bounds<S> {
+    /// Bounds from the scene: nothing in a tapped box should move faster than twice the sum of
+    /// the fastest box speed and free fall from the top of the box, plus one unit; nothing
+    /// should spin faster than that speed over the smallest radius; a centre more than one
+    /// particle diameter outside the box has escaped.
+    pub fn derive(
+        gravity: Vec2<S>,
+        box_height: S,
+        max_box_speed: S,
+        min_radius: S,
+        max_radius: S,
+    ) -> Self {
+        let g = gravity.x.abs().max(gravity.y.abs());
+        let fall = (S::TWO * g * box_height).sqrt();
+        let max_speed = S::TWO * (fall + max_box_speed.abs()) + S::ONE;
+        Bounds {
+            max_speed,
+            max_angular_speed: max_speed.divide(min_radius),
+            escape_margin: max_radius * S::TWO,
+        }
+    }
+}
+
+/// Everything that parameterises a world (but not its bodies).
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct WorldConfig<S> {
+    pub gravity: Vec2<S>,
+    pub materials: Materials<S>,
+    pub container: BoxSpec<S>,
+    pub solver: SolverParams<S>,
+    pub rest: RestCriterion<S>,
+    pub bounds: Bounds<S>,
+    /// Material density of every particle. 1/π makes a unit disk's mass 1 (the paper's unit).
+    pub density: S,
+}
+
+impl<S: Scalar> WorldConfig<S> {
+    /// The paper's world for particles of radius 1, with bounds for taps up to `max_gamma`.
+    pub fn paper(max_gamma: S) -> Self {
+        let gravity = Vec2::new(S::ZERO, -S::ONE);
+        let container = BoxSpec::paper();
+        WorldConfig {
+            gravity,
+            materials: Materials::paper(),
+            container,
+            solver: SolverParams::paper(),
+            rest: RestCriterion::paper(),
+            bounds: Bounds::derive(gravity, container.height, max_gamma, S::ONE, S::ONE),
+            density: S::ONE.divide(S::PI),
+        }
+    }
+
+    /// Check every value; the error names the parameter and says what is allowed.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let z = S::ZERO;
+        let bad = |name: &'static str, value: S, allowed: &'static str| {
+            Err(ConfigError {
+                name,
+                value: value.to_f64(),
+                allowed,
+            })
+        };
+        let s = &self.solver;
+        if s.dt <= z || s.dt > S::ONE {
+            return bad("solver.dt", s.dt, "0 < dt ≤ 1 (the paper uses 0.0353553)");
+        }
+        if s.velocity_iterations == 0 || s.velocity_iterations > 1000 {
+            return bad(
+                "solver.velocity_iterations",
+                S::from_int(s.velocity_iterations.min(i32::MAX as u32) as i32),
+                "1 to 1000",
+            );
+        }
+        if s.position_iterations > 1000 {
+            return bad(
+                "solver.position_iterations",
+                S::from_int(s.position_iterations.min(i32::MAX as u32) as i32),
+                "0 to 1000",
+            );
+        }
+        for (name, v) in [
+            ("solver.linear_slop", s.linear_slop),
+            ("solver.max_linear_correction", s.max_linear_correction),
+            ("solver.restitution_threshold", s.restitution_threshold),
+            ("solver.contact_margin", s.contact_margin),
+        ] {
+            if v < z || v > S::from_int(10) {
+                return bad(name, v, "0 to 10");
+            }
+        }
+        if s.baumgarte < z || s.baumgarte > S::ONE {
+            return bad("solver.baumgarte", s.baumgarte, "0 to 1");
+        }
+        if s.max_translation <= z || s.max_translation > S::from_int(100) {
+            return bad(
+                "solver.max_translation",
+                s.max_translation,
+                "0 < value ≤ 100",
+            );
+        }
+        if s.max_rotation <= z || s.max_rotation > S::PI {
+            return bad("solver.max_rotation", s.max_rotation, "0 < value ≤ π");
+        }
+        for (name, m) in [
+            (
+                "materials.particle_particle",
+                self.materials.particle_particle,
+            ),
+            ("materials.particle_wall", self.materials.particle_wall),
+        ] {
+            if m.friction < z || m.friction > S::from_int(100) {
+                return Err(ConfigError {
+                    name: friction_name(name),
+                    value: m.friction.to_f64(),
+                    allowed: "0 to 100",
+                });
+            }
+            if m.restitution < z || m.restitution > S::ONE {
+                return Err(ConfigError {
+                    name: restitution_name(name),
+                    value: m.restitution.to_f64(),
+                    allowed: "0 to 1",
+                });
+            }
+        }
+        let g = self.gravity;
+        if g.x.abs() > S::from_int(1000) || g.y.abs() > S::from_int(1000) {
+            return bad(
+                "gravity",
+                g.x.abs().max(g.y.abs()),
+                "each component within ±1000",
+            );
+        }
+        let c = &self.container;
+        if c.width <= z || c.width > S::from_int(100_000) {
+            return bad("box.width", c.width, "0 < width ≤ 100000");
+        }
+        if c.height <= z || c.height > S::from_int(100_000) {
+            return bad("box.height", c.height, "0 < height ≤ 100000");
+        }
+        if c.wall_skin < z || c.wall_skin > S::ONE {
+            return bad("box.wall_skin", c.wall_skin, "0 to 1");
+        }
+        let r = &self.rest;
+        for (name, v) in [
+            ("rest.linear", r.linear),
+            ("rest.angular", r.angular),
+            ("rest.duration", r.duration),
+        ] {
+            if v < z || v > S::from_int(1000) {
+                return bad(name, v, "0 to 1000");
+            }
+        }
+        if self.density <= z || self.density > S::from_int(1000) {
+            return bad("density", self.density, "0 < density ≤ 1000");
+        }
+        let b = &self.bounds;
+        if b.max_speed <= z || b.max_speed > S::from_int(1 << 20) {
+            return bad("bounds.max_speed", b.max_speed, "0 < value ≤ 2^20");
+        }
+        if b.max_angular_speed <= z || b.max_angular_speed > S::from_int(1 << 20) {
+            return bad(
+                "bounds.max_angular_speed",
+                b.max_angular_speed,
+                "0 < value ≤ 2^20",
+            );
+        }
+        Ok(())
+    }
+}
+
+fn friction_name(pair: &'static str) -> &'static str {
+    if pair.ends_with("particle") {
+        "materials.particle_particle.friction"
+    } else {
+        "materials.particle_wall.friction"
+    }
+}
+fn restitution_name(pair: &'static str) -> &'static str {
+    if pair.ends_with("particle") {
+        "materials.particle_particle.restitution"
+    } else {
+        "materials.particle_wall.restitution"
+    }
+}
+
+/// A parameter outside its allowed range.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ConfigError {
+    pub name: &'static str,
+    pub value: f64,
+    pub allowed: &'static str,
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{} = {} is not allowed (allowed: {})",
+            self.name, self.value, self.allowed
+        )
+    }
+}
+
+impl std::error::Error for ConfigError {}

@@ -1,0 +1,55 @@
+//! Preparation: particles placed at random without overlaps in a loose column above the
+//! floor, from the seeded PCG32 stream, with random orientations.
+//!
+//! Each particle is drawn uniformly in a region `x ∈ [e, W − e]`, `y ∈ [e, e + H]` (e = the
+//! bounding radius plus the wall skin plus a gap of 1 % of the radius) and kept if its bounding
+//! circle clears every one placed before (then the shapes cannot overlap, whatever their
+//! orientations). The region's height `H` is chosen for a bounding-circle area fraction of
+//! 0.3; after 1000 rejected draws for one particle the region grows by 10 % (deterministically)
+//! and drawing continues. Orientation: a random 64-bit turn fraction.
+
+use crate::collide::Pose;
+use crate::config::BoxSpec;
+use crate::num::{Rot, Scalar, Vec2};
+use crate::rng::Pcg32;
+use crate::shape::Shape;
+
+/// Poses of `count` non-overlapping copies of `shape`, and the region height used.
+pub fn random_placement<S: Scalar>(
+    shape: &Shape<S>,
+    count: usize,
+    spec: &BoxSpec<S>,
+    rng: &mut Pcg32,
+) -> Vec<Pose<S>> {
+    let gap = shape.radius() * S::from_ratio(1, 100);
+    let e = shape.bounding_radius() + spec.wall_skin + gap;
+    let min_d2 = (e * S::TWO) * (e * S::TWO);
+    let (x_lo, x_hi) = (e, spec.width - e);
+    let usable = x_hi - x_lo;
+    // H = count · π e² / (0.3 · usable)
+    let area = S::PI * e * e * S::from_int(count.min(i32::MAX as usize) as i32);
+    let mut height = area.divide(S::from_ratio(3, 10) * usable).max(e * S::TWO);
+    let mut placed: Vec<Vec2<S>> = Vec::with_capacity(count);
+    let mut poses = Vec::with_capacity(count);
+    while placed.len() < count {
+        let mut tries = 0;
+        let p = loop {
+            let cand = Vec2::new(rng.uniform(x_lo, x_hi), rng.uniform(e, e + height));
+            let clear = placed.iter().all(|q| {
+                let d = cand - *q;
+                d.max_abs() >= e * S::TWO || d.length_squared() >= min_d2
+            });
+            if clear {
+                break cand;
+            }
+            tries += 1;
+            if tries == 1000 {
+                height = height + height * S::from_ratio(1, 10);
+                tries = 0;
+            }
+        };
+        placed.push(p);
+        poses.push(Pose::new(p, Rot::from_turn_bits(rng.next_u64())));
+    }
+    poses
+}

@@ -1,0 +1,616 @@
+//! `World<S>`: the particles (struct of arrays), the box, the contact cache, and `step()`.
+//!
+//! One step, in the Box2D 2.x order the paper used:
+//!
+//! ```text
+//! narrow phase at the current poses → match the contact cache (warm start)
+//! box: plan this step's motion (wall velocity)     particles: v += g·δt
+//! pre-step → warm start → velocity sweeps → integrate (symplectic Euler)
+//! → position sweeps (stop early within 3 slops) → commit poses → bounds check → rest check
+//! ```
+//!
+//! Solver arrays have one entry more than there are particles: the box, with zero inverse
+//! mass and inertia, the walls' velocity, and the middle of its floor as its centre, so
+//! particle–wall contacts run through exactly the same code as particle pairs.
+//!
+//! The world owns no randomness and reads no files; the protocol builds it from a scene and
+//! drives it tap by tap. Nothing is allocated per step once the buffers have grown.
+
+use crate::broadphase::SweepAndPrune;
+use crate::collide::{self, Pose};
+use crate::config::{ConfigError, WorldConfig};
+use crate::contact::{self, Contact, WALL_FLOOR};
+use crate::container::{BoxPhase, Container};
+use crate::num::{Rot, Scalar, Vec2};
+use crate::shape::Shape;
+use crate::solver::{self, Bodies};
+use core::fmt;
+
+/// A particle to create.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct BodyInit<S> {
+    /// Index into the world's shape table.
+    pub shape: u16,
+    pub pose: Pose<S>,
+    pub vel: Vec2<S>,
+    pub angvel: S,
+}
+
+/// A world that cannot be built.
+#[derive(Clone, Debug, PartialEq)]
+pub enum WorldError {
+    Config(ConfigError),
+    NoShapes,
+    UnknownShape {
+        body: usize,
+        shape: u16,
+        shapes: usize,
+    },
+    TooManyBodies(usize),
+    /// A shape does not fit between the walls.
+    ShapeWiderThanBox {
+        shape: usize,
+        diameter: f64,
+        width: f64,
+    },
+    /// A body starts outside the box.
+    BodyOutsideBox {
+        body: usize,
+        x: f64,
+        y: f64,
+    },
+}
+
+impl fmt::Display for WorldError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            WorldError::Config(e) => write!(f, "{e}"),
+            WorldError::NoShapes => write!(f, "the world needs at least one shape"),
+            WorldError::UnknownShape {
+                body,
+                shape,
+                shapes,
+            } => {
+                write!(
+                    f,
+                    "body {body} uses shape {shape}, but there are only {shapes} shapes (allowed: 0..{shapes})"
+                )
+            }
+            WorldError::TooManyBodies(n) => {
+                write!(f, "{n} bodies is too many (allowed: up to 1000000)")
+            }
+            WorldError::ShapeWiderThanBox {
+                shape,
+                diameter,
+                width,
+            } => write!(
+                f,
+                "shape {shape} is {diameter} across but the box is only {width} wide (allowed: box width larger than every particle)"
+            ),
+            WorldError::BodyOutsideBox { body, x, y } => {
+                write!(
+                    f,
+                    "body {body} starts at ({x}, {y}), outside the box (allowed: inside the walls, above the floor)"
+                )
+            }
+        }
+    }
+}
+
+impl std::error::Error for WorldError {}
+
+impl From<ConfigError> for WorldError {
+    fn from(e: ConfigError) -> Self {
+        WorldError::Config(e)
+    }
+}
+
+/// The state left its bounds during a step: the simulation is no longer trustworthy (an
+/// unstable time step, a solver blow-up, a particle through a wall). The world's state after
+/// this error is the state at the end of the failing step, for inspection only.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StepError {
+    /// The step that failed (counting from 1 for the world's first step).
+    pub step: u64,
+    pub body: usize,
+    pub kind: BoundKind,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum BoundKind {
+    Escaped {
+        x: f64,
+        y: f64,
+        width: f64,
+        floor: f64,
+        top: f64,
+        margin: f64,
+    },
+    TooFast {
+        vx: f64,
+        vy: f64,
+        limit: f64,
+    },
+    SpinningTooFast {
+        angvel: f64,
+        limit: f64,
+    },
+}
+
+impl fmt::Display for StepError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let (s, b) = (self.step, self.body);
+        match &self.kind {
+            BoundKind::Escaped {
+                x,
+                y,
+                width,
+                floor,
+                top,
+                margin,
+            } => write!(
+                f,
+                "step {s}: body {b} left the box at ({x:.6}, {y:.6}) (allowed: x in [0, {width}] and y in [{floor}, {top}], each within {margin})"
+            ),
+            BoundKind::TooFast { vx, vy, limit } => write!(
+                f,
+                "step {s}: body {b} moves at ({vx:.6}, {vy:.6}) (allowed: each component within ±{limit}); the step is unstable — reduce the time step or raise the iterations"
+            ),
+            BoundKind::SpinningTooFast { angvel, limit } => write!(
+                f,
+                "step {s}: body {b} spins at {angvel:.6} rad per time unit (allowed: within ±{limit}); the step is unstable"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for StepError {}
+
+/// Buffers reused from step to step (not simulation state).
+#[derive(Clone, Debug, Default)]
+struct Scratch<S> {
+    sap: SweepAndPrune,
+    pairs: Vec<u64>,
+    next: Vec<Contact<S>>,
+    dp: Vec<Vec2<S>>,
+    dq: Vec<Rot<S>>,
+}
+
+/// The simulated system: particles in a box. See the module docs.
+#[derive(Clone, Debug)]
+pub struct World<S: Scalar> {
+    config: WorldConfig<S>,
+    shapes: Vec<Shape<S>>,
+    n: usize,
+    shape_of: Vec<u16>,
+    /// Particle centres; one more entry for the box's reference point.
+    pos: Vec<Vec2<S>>,
+    rot: Vec<Rot<S>>,
+    /// Particle velocities; one more entry for the box.
+    vel: Vec<Vec2<S>>,
+    angvel: Vec<S>,
+    inv_mass: Vec<S>,
+    inv_inertia: Vec<S>,
+    /// Half size of each particle's broad-phase box: bounding radius + margin.
+    extent: Vec<S>,
+    /// Rim radius used by the rest criterion.
+    rim: Vec<S>,
+    container: Container<S>,
+    contacts: Vec<Contact<S>>,
+    step: u64,
+    quiet_steps: u32,
+    rest_steps: u32,
+    inv_dt: S,
+    scratch: Scratch<S>,
+}
+
+impl<S: Scalar> World<S> {
+    /// Build a world; every value is validated.
+    pub fn new(
+        config: WorldConfig<S>,
+        shapes: Vec<Shape<S>>,
+        bodies: &[BodyInit<S>],
+    ) -> Result<Self, WorldError> {
+        config.validate()?;
+        if shapes.is_empty() {
+            return Err(WorldError::NoShapes);
+        }
+        if bodies.len() > 1_000_000 {
+            return Err(WorldError::TooManyBodies(bodies.len()));
+        }
+        let spec = config.container;
+        for (i, s) in shapes.iter().enumerate() {
+            let diameter = s.bounding_radius() * S::TWO + spec.wall_skin * S::TWO;
+            if diameter >= spec.width {
+                return Err(WorldError::ShapeWiderThanBox {
+                    shape: i,
+                    diameter: diameter.to_f64(),
+                    width: spec.width.to_f64(),
+                });
+            }
+        }
+        let n = bodies.len();
+        let density = config.density;
+        let mut w = World {
+            config,
+            n,
+            shape_of: Vec::with_capacity(n),
+            pos: Vec::with_capacity(n + 1),
+            rot: Vec::with_capacity(n),
+            vel: Vec::with_capacity(n + 1),
+            angvel: Vec::with_capacity(n + 1),
+            inv_mass: Vec::with_capacity(n + 1),
+            inv_inertia: Vec::with_capacity(n + 1),
+            extent: Vec::with_capacity(n),
+            rim: Vec::with_capacity(n),
+            container: Container::at_rest(spec),
+            contacts: Vec::new(),
+            step: 0,
+            quiet_steps: 0,
+            rest_steps: 0,
+            inv_dt: config.solver.dt.recip(),
+            scratch: Scratch::default(),
+            shapes,
+        };
+        let margin = w.config.solver.contact_margin;
+        for (i, b) in bodies.iter().enumerate() {
+            let Some(shape) = w.shapes.get(b.shape as usize) else {
+                return Err(WorldError::UnknownShape {
+                    body: i,
+                    shape: b.shape,
+                    shapes: w.shapes.len(),
+                });
+            };
+            let p = b.pose.p;
+            if p.x <= S::ZERO || p.x >= spec.width || p.y <= S::ZERO || p.y >= spec.height {
+                return Err(WorldError::BodyOutsideBox {
+                    body: i,
+                    x: p.x.to_f64(),
+                    y: p.y.to_f64(),
+                });
+            }
+            w.shape_of.push(b.shape);
+            w.pos.push(p);
+            w.rot.push(b.pose.q);
+            w.vel.push(b.vel);
+            w.angvel.push(b.angvel);
+            w.inv_mass.push(shape.mass(density).recip());
+            w.inv_inertia.push(shape.inertia(density).recip());
+            w.extent.push(shape.bounding_radius() + margin);
+            w.rim.push(shape.radius());
+        }
+        w.pos.push(w.container.reference_point());
+        w.vel.push(Vec2::ZERO);
+        w.angvel.push(S::ZERO);
+        w.inv_mass.push(S::ZERO);
+        w.inv_inertia.push(S::ZERO);
+        w.rest_steps = Self::steps_for(w.config.rest.duration, w.config.solver.dt);
+        Ok(w)
+    }
+
+    /// `ceil(duration / dt)`, at least 1.
+    fn steps_for(duration: S, dt: S) -> u32 {
+        let q = duration.divide(dt);
+        let f = q.floor_to_i64();
+        let steps = if S::from_int(f.clamp(0, i32::MAX as i64) as i32) < q {
+            f + 1
+        } else {
+            f
+        };
+        steps.clamp(1, u32::MAX as i64) as u32
+    }
+
+    /// Advance by one time step.
+    pub fn step(&mut self) -> Result<(), StepError> {
+        let n = self.n;
+        let params = self.config.solver;
+        let (dt, inv_dt) = (params.dt, self.inv_dt);
+        let gravity = self.config.gravity;
+
+        self.pos[n] = self.container.reference_point();
+        self.narrow_phase();
+
+        let motion = self.container.plan(gravity.y, dt, inv_dt);
+        self.vel[n] = Vec2::new(S::ZERO, motion.velocity);
+        self.angvel[n] = S::ZERO;
+        let gdt = gravity.scale(dt);
+        for v in &mut self.vel[..n] {
+            *v += gdt;
+        }
+
+        {
+            let mut bodies = Bodies {
+                vel: &mut self.vel,
+                angvel: &mut self.angvel,
+                inv_mass: &self.inv_mass,
+                inv_inertia: &self.inv_inertia,
+            };
+            solver::prestep(&mut self.contacts, &self.pos, &bodies, &params, inv_dt);
+            solver::warm_start(&self.contacts, &mut bodies);
+            for _ in 0..params.velocity_iterations {
+                solver::solve_velocity(&mut self.contacts, &mut bodies);
+            }
+        }
+
+        // Integrate (symplectic Euler: the new velocities move the bodies).
+        let sc = &mut self.scratch;
+        sc.dp.clear();
+        sc.dq.clear();
+        let max_t2 = params.max_translation * params.max_translation;
+        for i in 0..n {
+            let mut v = self.vel[i];
+            let d = v.scale(dt);
+            if d.max_abs() > params.max_translation || d.length_squared() > max_t2 {
+                // Box2D's b2_maxTranslation clamp (a rare path: one sqrt and division).
+                v = v.scale(params.max_translation.divide(d.length()));
+                self.vel[i] = v;
+            }
+            let mut h = self.angvel[i] * dt;
+            if h.abs() > params.max_rotation {
+                let lim = if h > S::ZERO {
+                    params.max_rotation
+                } else {
+                    -params.max_rotation
+                };
+                self.angvel[i] = lim * inv_dt;
+                h = lim;
+            }
+            sc.dp.push(v.scale(dt));
+            sc.dq.push(Rot::from_angle(h));
+        }
+        sc.dp
+            .push(Vec2::new(S::ZERO, motion.y_end - self.container.y));
+        sc.dq.push(Rot::IDENTITY);
+
+        // Position correction.
+        let stop = -(params.linear_slop * S::from_int(3));
+        for _ in 0..params.position_iterations {
+            let min_sep = solver::solve_position(
+                &self.contacts,
+                &mut sc.dp,
+                &mut sc.dq,
+                &self.inv_mass,
+                &self.inv_inertia,
+                &params,
+            );
+            for q in &mut sc.dq[..n] {
+                *q = q.renormalized();
+            }
+            if min_sep >= stop {
+                break;
+            }
+        }
+
+        for i in 0..n {
+            self.pos[i] += sc.dp[i];
+            self.rot[i] = sc.dq[i].compose(self.rot[i]).renormalized();
+        }
+        self.container.apply(&motion, gravity.y, dt);
+        self.pos[n] = self.container.reference_point();
+        self.vel[n] = Vec2::new(S::ZERO, self.container.vy);
+        self.step += 1;
+
+        self.check_bounds()?;
+        self.update_rest();
+        Ok(())
+    }
+
+    /// Build this step's contact list (sorted by key) and warm-start it from the last one.
+    fn narrow_phase(&mut self) {
+        let n = self.n;
+        let margin = self.config.solver.contact_margin;
+        let pp = self.config.materials.particle_particle;
+        let pw = self.config.materials.particle_wall;
+        let sc = &mut self.scratch;
+        sc.sap.pairs(&self.pos[..n], &self.extent, &mut sc.pairs);
+        sc.next.clear();
+        let walls = self.container.walls();
+        let mut k = 0;
+        for a in 0..n {
+            let (sa, xa) = (
+                &self.shapes[self.shape_of[a] as usize],
+                Pose::new(self.pos[a], self.rot[a]),
+            );
+            while k < sc.pairs.len() && (sc.pairs[k] >> 32) as usize == a {
+                let b = (sc.pairs[k] & 0xffff_ffff) as usize;
+                k += 1;
+                let sb = &self.shapes[self.shape_of[b] as usize];
+                let m = collide::collide(sa, &xa, sb, &Pose::new(self.pos[b], self.rot[b]), margin);
+                if !m.is_empty() {
+                    sc.next.push(Contact::from_manifold(
+                        a as u32,
+                        b as u32,
+                        b as u32,
+                        &m,
+                        pp.friction,
+                        pp.restitution,
+                    ));
+                }
+            }
+            for (w, wall) in walls.iter().enumerate() {
+                let m = collide::wall::collide(sa, &xa, wall, margin);
+                if !m.is_empty() {
+                    sc.next.push(Contact::from_manifold(
+                        a as u32,
+                        WALL_FLOOR + w as u32,
+                        n as u32,
+                        &m,
+                        pw.friction,
+                        pw.restitution,
+                    ));
+                }
+            }
+        }
+        contact::carry_over(&mut sc.next, &self.contacts);
+        core::mem::swap(&mut self.contacts, &mut sc.next);
+    }
+
+    fn check_bounds(&self) -> Result<(), StepError> {
+        let b = &self.config.bounds;
+        let spec = &self.container.spec;
+        let floor = self.container.y;
+        let top = floor + spec.height;
+        let m = b.escape_margin;
+        for i in 0..self.n {
+            let (p, v, w) = (self.pos[i], self.vel[i], self.angvel[i]);
+            if p.x < -m || p.x > spec.width + m || p.y < floor - m || p.y > top + m {
+                let kind = BoundKind::Escaped {
+                    x: p.x.to_f64(),
+                    y: p.y.to_f64(),
+                    width: spec.width.to_f64(),
+                    floor: floor.to_f64(),
+                    top: top.to_f64(),
+                    margin: m.to_f64(),
+                };
+                return Err(StepError {
+                    step: self.step,
+                    body: i,
+                    kind,
+                });
+            }
+            if v.max_abs() > b.max_speed {
+                let kind = BoundKind::TooFast {
+                    vx: v.x.to_f64(),
+                    vy: v.y.to_f64(),
+                    limit: b.max_speed.to_f64(),
+                };
+                return Err(StepError {
+                    step: self.step,
+                    body: i,
+                    kind,
+                });
+            }
+            if w.abs() > b.max_angular_speed {
+                let kind = BoundKind::SpinningTooFast {
+                    angvel: w.to_f64(),
+                    limit: b.max_angular_speed.to_f64(),
+                };
+                return Err(StepError {
+                    step: self.step,
+                    body: i,
+                    kind,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    fn update_rest(&mut self) {
+        if self.container.phase != BoxPhase::Rest {
+            self.quiet_steps = 0;
+            return;
+        }
+        let lin2 = self.config.rest.linear * self.config.rest.linear;
+        let ang = self.config.rest.angular;
+        let quiet = (0..self.n).all(|i| {
+            let v = self.vel[i];
+            // Cheap reject before squaring: a component above the threshold is not quiet.
+            if v.max_abs() > self.config.rest.linear {
+                return false;
+            }
+            let rim = self.rim[i] * self.angvel[i];
+            v.length_squared() <= lin2 && rim.abs() <= ang
+        });
+        self.quiet_steps = if quiet {
+            self.quiet_steps.saturating_add(1)
+        } else {
+            0
+        };
+    }
+
+    /// Tap: launch the box (resting on its base) with upward velocity `v0`.
+    pub fn tap(&mut self, v0: S) {
+        self.container.launch(v0);
+        self.quiet_steps = 0;
+    }
+
+    /// The box is on its base and every particle has been quiet for the rest duration.
+    pub fn is_at_rest(&self) -> bool {
+        self.container.phase == BoxPhase::Rest && self.quiet_steps >= self.rest_steps
+    }
+
+    // --- read access -------------------------------------------------------------------------
+
+    pub fn config(&self) -> &WorldConfig<S> {
+        &self.config
+    }
+    pub fn body_count(&self) -> usize {
+        self.n
+    }
+    pub fn shapes(&self) -> &[Shape<S>] {
+        &self.shapes
+    }
+    pub fn shape_of(&self, body: usize) -> &Shape<S> {
+        &self.shapes[self.shape_of[body] as usize]
+    }
+    pub fn shape_indices(&self) -> &[u16] {
+        &self.shape_of
+    }
+    pub fn positions(&self) -> &[Vec2<S>] {
+        &self.pos[..self.n]
+    }
+    pub fn rotations(&self) -> &[Rot<S>] {
+        &self.rot
+    }
+    pub fn velocities(&self) -> &[Vec2<S>] {
+        &self.vel[..self.n]
+    }
+    pub fn angular_velocities(&self) -> &[S] {
+        &self.angvel[..self.n]
+    }
+    pub fn pose(&self, body: usize) -> Pose<S> {
+        Pose::new(self.pos[body], self.rot[body])
+    }
+    pub fn container(&self) -> &Container<S> {
+        &self.container
+    }
+    /// The contact cache: this step's contacts, sorted by key.
+    pub fn contacts(&self) -> &[Contact<S>] {
+        &self.contacts
+    }
+    /// Steps taken since the world was built.
+    pub fn step_count(&self) -> u64 {
+        self.step
+    }
+    /// Consecutive quiet steps so far (see [`World::is_at_rest`]).
+    pub fn quiet_steps(&self) -> u32 {
+        self.quiet_steps
+    }
+    /// Quiet steps needed for rest: ⌈duration / δt⌉.
+    pub fn rest_steps(&self) -> u32 {
+        self.rest_steps
+    }
+    pub fn masses(&self) -> impl Iterator<Item = S> + '_ {
+        self.inv_mass[..self.n].iter().map(|m| m.recip())
+    }
+
+    // --- restoring a saved state (checkpoints) -----------------------------------------------
+
+    /// Overwrite the dynamic state: poses, velocities, box, contact cache and counters. The
+    /// caller guarantees the arrays belong to a world with the same configuration and bodies.
+    #[allow(clippy::too_many_arguments)]
+    pub fn restore_state(
+        &mut self,
+        pos: Vec<Vec2<S>>,
+        rot: Vec<Rot<S>>,
+        vel: Vec<Vec2<S>>,
+        angvel: Vec<S>,
+        container: Container<S>,
+        contacts: Vec<Contact<S>>,
+        step: u64,
+        quiet_steps: u32,
+    ) {
+        assert_eq!(pos.len(), self.n);
+        let n = self.n;
+        self.pos[..n].copy_from_slice(&pos);
+        self.rot.copy_from_slice(&rot);
+        self.vel[..n].copy_from_slice(&vel);
+        self.angvel[..n].copy_from_slice(&angvel);
+        self.container = container;
+        self.pos[n] = container.reference_point();
+        self.vel[n] = Vec2::new(S::ZERO, container.vy);
+        self.contacts = contacts;
+        self.step = step;
+        self.quiet_steps = quiet_steps;
+    }
+}

@@ -1,0 +1,245 @@
+//! Contract: single-body motion in the world matches closed forms — free fall is symplectic
+//! Euler to the bit in `Fx` (and to rounding in f64); an impact above the restitution
+//! threshold rebounds at ε times the approach speed, one below it does not rebound; a square on
+//! an incline sticks when tan θ < μ and slides with a = g(sin θ − μ cos θ) when tan θ > μ.
+#![allow(clippy::float_arithmetic)]
+
+use polytap::collide::Pose;
+use polytap::config::{Bounds, Material, WorldConfig};
+use polytap::num::{Fx, Rot, Scalar, Vec2};
+use polytap::scenes::paper_shape;
+use polytap::shape::{Shape, ShapeKind};
+use polytap::world::{BodyInit, World};
+
+fn one_body<S: Scalar>(
+    config: WorldConfig<S>,
+    shape: Shape<S>,
+    p: Vec2<S>,
+    v: Vec2<S>,
+) -> World<S> {
+    let b = BodyInit {
+        shape: 0,
+        pose: Pose::new(p, Rot::IDENTITY),
+        vel: v,
+        angvel: S::ZERO,
+    };
+    World::new(config, vec![shape], &[b]).unwrap()
+}
+
+#[test]
+fn free_fall_is_symplectic_euler_to_the_bit_in_fixed_point() {
+    let config = WorldConfig::<Fx>::paper(Fx::from_num(15));
+    let dt = config.solver.dt;
+    let shape = paper_shape::<Fx>(ShapeKind::Polygon(5)).unwrap();
+    let (x0, y0, v0) = (Fx::from_num(12.4), Fx::from_num(1500), Fx::from_num(3.25));
+    let mut w = one_body(config, shape, Vec2::new(x0, y0), Vec2::new(Fx::ZERO, v0));
+    // Closed form in raw Q32.32 integers: v_k = v0 + k·(g δt) exactly, and each step adds
+    // floor(v_k · δt / 2^32) to y (the fixed crate's product rounds toward −∞).
+    let gdt = (Fx::from_num(-1) * dt).to_bits() as i128;
+    let dtb = dt.to_bits() as i128;
+    let mut y = y0.to_bits() as i128;
+    for k in 1..=1000i128 {
+        w.step().unwrap();
+        let v = v0.to_bits() as i128 + k * gdt;
+        y += (v * dtb) >> 32;
+        assert_eq!(
+            w.velocities()[0].y.to_bits() as i128,
+            v,
+            "velocity at step {k}"
+        );
+        assert_eq!(
+            w.positions()[0].y.to_bits() as i128,
+            y,
+            "height at step {k}"
+        );
+        assert_eq!(w.positions()[0].x, x0);
+    }
+}
+
+#[test]
+fn free_fall_matches_the_closed_form_to_rounding_in_f64() {
+    let config = WorldConfig::<f64>::paper(15.0);
+    let dt = config.solver.dt;
+    let shape = paper_shape::<f64>(ShapeKind::Disk).unwrap();
+    let (y0, v0) = (1500.0, 3.25);
+    let mut w = one_body(config, shape, Vec2::new(12.4, y0), Vec2::new(0.0, v0));
+    for n in 1..=1000u32 {
+        w.step().unwrap();
+        let nf = n as f64;
+        // v_n = v0 − n g δt;  y_n = y0 + δt Σ_{k=1..n} v_k = y0 + n v0 δt − g δt² n(n+1)/2
+        let v = v0 - nf * dt;
+        let y = y0 + nf * v0 * dt - dt * dt * nf * (nf + 1.0) / 2.0;
+        assert!(
+            (w.velocities()[0].y - v).abs() < 1e-12 * n as f64,
+            "velocity at step {n}"
+        );
+        assert!(
+            (w.positions()[0].y - y).abs() < 1e-11 * y0,
+            "height at step {n}"
+        );
+    }
+}
+
+/// Drop `kind` from rest with its lowest point `drop` above the floor; return the fastest
+/// downward speed before the first impact and the fastest upward speed after it.
+fn drop_test(kind: ShapeKind, drop: f64) -> (f64, f64) {
+    let config = WorldConfig::<Fx>::paper(Fx::from_num(15));
+    let shape = paper_shape::<Fx>(kind).unwrap();
+    let lowest = shape.inradius() + shape.skin() + config.container.wall_skin;
+    let y0 = lowest + Fx::from_num(drop);
+    let mut w = one_body(config, shape, Vec2::new(Fx::from_num(12.4), y0), Vec2::ZERO);
+    let (mut down, mut up, mut hit) = (0.0f64, 0.0f64, false);
+    for _ in 0..4000 {
+        w.step().unwrap();
+        let vy = w.velocities()[0].y.to_f64();
+        if !hit {
+            if vy < 0.0 {
+                down = down.max(-vy);
+            } else if down > 0.0 {
+                hit = true;
+            }
+        }
+        if hit {
+            up = up.max(vy);
+            if vy < 0.0 {
+                break; // the rebound is over
+            }
+        }
+    }
+    (down, up)
+}
+
+#[test]
+fn impact_above_the_threshold_rebounds_at_epsilon() {
+    // Impact speed √(2·12.5) = 5, five times the restitution threshold.
+    for kind in [
+        ShapeKind::Disk,
+        ShapeKind::Polygon(4),
+        ShapeKind::Polygon(6),
+    ] {
+        let (down, up) = drop_test(kind, 12.5);
+        let ratio = up / down;
+        println!("{kind}: approach {down:.4}, rebound {up:.5}, ratio {ratio:.5}");
+        assert!(down > 4.9, "{kind}: approach {down}");
+        assert!(
+            (ratio / 0.058 - 1.0).abs() < 0.10,
+            "{kind}: rebound ratio {ratio} (ε = 0.058; approach {down}, rebound {up})"
+        );
+    }
+}
+
+#[test]
+fn impact_below_the_threshold_does_not_rebound() {
+    // Impact speed √(2·0.2) ≈ 0.63 < 1.
+    for kind in [
+        ShapeKind::Disk,
+        ShapeKind::Polygon(4),
+        ShapeKind::Polygon(6),
+    ] {
+        let (down, up) = drop_test(kind, 0.2);
+        println!("{kind}: approach {down:.4}, rebound {up:.3e}");
+        assert!(down > 0.6 && down < 1.0, "{kind}: approach {down}");
+        assert!(
+            up < 1e-3,
+            "{kind}: rebound {up} from an approach of {down}, below the threshold"
+        );
+    }
+}
+
+/// A square resting flat on the floor of a wide box, under gravity tilted by θ (tan θ given),
+/// particle–floor friction μ = 0.5. Returns x(t) sampled every step.
+fn incline(tan_theta: f64, steps: usize) -> (Vec<f64>, f64) {
+    let mut config = WorldConfig::<Fx>::paper(Fx::from_num(15));
+    let mu = 0.5;
+    config.materials.particle_wall = Material {
+        friction: Fx::from_num(mu),
+        restitution: Fx::from_num(0.058),
+    };
+    config.container.width = Fx::from_num(200);
+    let cos = 1.0 / (1.0 + tan_theta * tan_theta).sqrt();
+    let sin = tan_theta * cos;
+    config.gravity = Vec2::new(Fx::from_num(sin), Fx::from_num(-cos));
+    config.bounds = Bounds::derive(
+        config.gravity,
+        config.container.height,
+        Fx::ONE,
+        Fx::ONE,
+        Fx::ONE,
+    );
+    let shape = paper_shape::<Fx>(ShapeKind::Polygon(4)).unwrap();
+    // Resting height: inradius + skin + wall skin − slop (where position correction leaves it).
+    let y0 =
+        shape.inradius() + shape.skin() + config.container.wall_skin - config.solver.linear_slop;
+    let dt = config.solver.dt.to_f64();
+    let mut w = one_body(config, shape, Vec2::new(Fx::from_num(5), y0), Vec2::ZERO);
+    let mut xs = Vec::new();
+    for _ in 0..steps {
+        w.step().unwrap();
+        xs.push(w.positions()[0].x.to_f64());
+    }
+    (xs, dt)
+}
+
+#[test]
+fn square_on_an_incline_sticks_below_the_friction_angle() {
+    let (xs, _) = incline(0.4, 2000);
+    let drift = (xs[xs.len() - 1] - 5.0).abs();
+    println!("drift over 2000 steps: {drift:.3e}");
+    assert!(
+        drift < 1e-3,
+        "drift {drift} over 2000 steps with tan θ = 0.4 < μ = 0.5"
+    );
+}
+
+#[test]
+fn square_on_an_incline_slides_with_the_coulomb_acceleration() {
+    let tan_theta = 0.7;
+    let (xs, dt) = incline(tan_theta, 600);
+    let cos = 1.0 / (1.0 + tan_theta * tan_theta).sqrt();
+    let sin = tan_theta * cos;
+    let expected = sin - 0.5 * cos;
+    // Least-squares fit of x = x0 + v0 t + a t²/2 over steps 100..600 (after settling).
+    let pts: Vec<(f64, f64)> = xs
+        .iter()
+        .enumerate()
+        .skip(100)
+        .map(|(i, &x)| ((i + 1) as f64 * dt, x))
+        .collect();
+    let a = fit_acceleration(&pts);
+    println!(
+        "acceleration {a:.5}, expected {expected:.5}, error {:.3}%",
+        100.0 * (a / expected - 1.0)
+    );
+    assert!(
+        (a / expected - 1.0).abs() < 0.05,
+        "acceleration {a}, expected g(sin θ − μ cos θ) = {expected}"
+    );
+}
+
+/// Fit x = c0 + c1 t + c2 t² by least squares and return 2·c2.
+fn fit_acceleration(pts: &[(f64, f64)]) -> f64 {
+    // Normal equations for the basis (1, t, t²), solved by Cramer's rule.
+    let mut s = [0.0f64; 5];
+    let mut r = [0.0f64; 3];
+    for &(t, x) in pts {
+        let mut tp = 1.0;
+        for k in 0..5 {
+            s[k] += tp;
+            if k < 3 {
+                r[k] += tp * x;
+            }
+            tp *= t;
+        }
+    }
+    let m = [[s[0], s[1], s[2]], [s[1], s[2], s[3]], [s[2], s[3], s[4]]];
+    let det = |m: [[f64; 3]; 3]| {
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+    };
+    let mut m2 = m;
+    for (row, rv) in m2.iter_mut().zip(r) {
+        row[2] = rv;
+    }
+    2.0 * det(m2) / det(m)
+}
