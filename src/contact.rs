@@ -31,6 +31,17 @@ pub struct ContactPoint<S> {
     pub r_a: Vec2<S>,
     /// Anchor relative to body B's centre (or the box's reference point).
     pub r_b: Vec2<S>,
+    /// `r_a × n`, `r_b × n`: how a spin moves the anchors along the normal.
+    pub rn_a: S,
+    pub rn_b: S,
+    /// `r_a × t`, `r_b × t`: the same along the tangent.
+    pub rt_a: S,
+    pub rt_b: S,
+    /// Angular velocity change per unit impulse along n (`i_a·rn_a`, `i_b·rn_b`) and along t.
+    pub wn_a: S,
+    pub wn_b: S,
+    pub wt_a: S,
+    pub wt_b: S,
     pub normal_mass: S,
     pub tangent_mass: S,
     /// Target normal velocity (restitution) or, for a speculative point, the allowed approach.
@@ -50,6 +61,12 @@ pub struct Contact<S> {
     /// Index of body B in the solver's arrays (the box, after the particles, for walls).
     pub b: u32,
     pub normal: Vec2<S>,
+    /// Linear velocity change per unit impulse along the normal (`m_a⁻¹·n`, `m_b⁻¹·n`) and
+    /// along the tangent `t = (n.y, −n.x)`.
+    pub n_a: Vec2<S>,
+    pub n_b: Vec2<S>,
+    pub t_a: Vec2<S>,
+    pub t_b: Vec2<S>,
     pub friction: S,
     pub restitution: S,
     pub count: u8,

@@ -55,7 +55,11 @@ pub struct Bodies<'a, S> {
     pub inv_inertia: &'a [S],
 }
 
-/// Pre-step: anchors, effective masses, restitution targets, block-solver matrices.
+/// Pre-step: anchors, effective masses, restitution targets, block-solver matrices, and the
+/// per-point factors that let an iteration work with a dozen products per point:
+/// `vn = n·(v_b − v_a) + ω_b (r_b × n) − ω_a (r_a × n)`, and an impulse `λ` along `n` changes
+/// `v_a` by `−λ m_a⁻¹ n` and `ω_a` by `−λ i_a⁻¹ (r_a × n)`.
+///
 /// `centre` holds the bodies' centres at the start of the step (the box's reference point
 /// last); on entry each point's `r_a` holds its world position.
 pub fn prestep<S: Scalar>(
@@ -81,21 +85,28 @@ pub fn prestep<S: Scalar>(
         );
         let n = c.normal;
         let t = n.rperp();
+        c.n_a = n.scale(ma);
+        c.n_b = n.scale(mb);
+        c.t_a = t.scale(ma);
+        c.t_b = t.scale(mb);
         for cp in &mut c.points[..c.count as usize] {
             let point = cp.r_a;
             cp.r_a = point - centre[a];
             cp.r_b = point - centre[b];
-            let rna = cp.r_a.cross(n);
-            let rnb = cp.r_b.cross(n);
-            let kn = ma + mb + ia * rna * rna + ib * rnb * rnb;
+            cp.rn_a = cp.r_a.cross(n);
+            cp.rn_b = cp.r_b.cross(n);
+            cp.rt_a = cp.r_a.cross(t);
+            cp.rt_b = cp.r_b.cross(t);
+            cp.wn_a = ia * cp.rn_a;
+            cp.wn_b = ib * cp.rn_b;
+            cp.wt_a = ia * cp.rt_a;
+            cp.wt_b = ib * cp.rt_b;
+            let kn = ma + mb + cp.wn_a * cp.rn_a + cp.wn_b * cp.rn_b;
             cp.normal_mass = if kn > S::ZERO { kn.recip() } else { S::ZERO };
-            let rta = cp.r_a.cross(t);
-            let rtb = cp.r_b.cross(t);
-            let kt = ma + mb + ia * rta * rta + ib * rtb * rtb;
+            let kt = ma + mb + cp.wt_a * cp.rt_a + cp.wt_b * cp.rt_b;
             cp.tangent_mass = if kt > S::ZERO { kt.recip() } else { S::ZERO };
 
-            let dv = vb + cp.r_b.cross_scalar_left(wb) - va - cp.r_a.cross_scalar_left(wa);
-            let v_rel = dv.dot(n);
+            let v_rel = n.dot(vb - va) + wb * cp.rn_b - wa * cp.rn_a;
             let s = cp.separation;
             // Speculative points may approach until they touch at the end of the step.
             let mut bias = if s > S::ZERO { -(s * inv_dt) } else { S::ZERO };
@@ -110,11 +121,9 @@ pub fn prestep<S: Scalar>(
         c.block = false;
         if c.count == 2 && p.block_solver {
             let (p1, p2) = (&c.points[0], &c.points[1]);
-            let (rn1a, rn1b) = (p1.r_a.cross(n), p1.r_b.cross(n));
-            let (rn2a, rn2b) = (p2.r_a.cross(n), p2.r_b.cross(n));
-            let k11 = ma + mb + ia * rn1a * rn1a + ib * rn1b * rn1b;
-            let k22 = ma + mb + ia * rn2a * rn2a + ib * rn2b * rn2b;
-            let k12 = ma + mb + ia * rn1a * rn2a + ib * rn1b * rn2b;
+            let k11 = ma + mb + p1.wn_a * p1.rn_a + p1.wn_b * p1.rn_b;
+            let k22 = ma + mb + p2.wn_a * p2.rn_a + p2.wn_b * p2.rn_b;
+            let k12 = ma + mb + p1.wn_a * p2.rn_a + p1.wn_b * p2.rn_b;
             let det = k11 * k22 - k12 * k12;
             // Box2D's condition-number guard (k_maxConditionNumber = 1000): two nearly
             // redundant points are solved as one.
@@ -138,26 +147,18 @@ pub fn prestep<S: Scalar>(
 pub fn warm_start<S: Scalar>(contacts: &[Contact<S>], bodies: &mut Bodies<S>) {
     for c in contacts {
         let (a, b) = (c.a as usize, c.b as usize);
-        let (ma, mb, ia, ib) = (
-            bodies.inv_mass[a],
-            bodies.inv_mass[b],
-            bodies.inv_inertia[a],
-            bodies.inv_inertia[b],
-        );
         let (mut va, mut vb, mut wa, mut wb) = (
             bodies.vel[a],
             bodies.vel[b],
             bodies.angvel[a],
             bodies.angvel[b],
         );
-        let n = c.normal;
-        let t = n.rperp();
         for cp in &c.points[..c.solve_count as usize] {
-            let impulse = n.scale(cp.normal_impulse) + t.scale(cp.tangent_impulse);
-            wa -= ia * cp.r_a.cross(impulse);
-            va -= impulse.scale(ma);
-            wb += ib * cp.r_b.cross(impulse);
-            vb += impulse.scale(mb);
+            let (ln, lt) = (cp.normal_impulse, cp.tangent_impulse);
+            va -= c.n_a.scale(ln) + c.t_a.scale(lt);
+            vb += c.n_b.scale(ln) + c.t_b.scale(lt);
+            wa -= cp.wn_a * ln + cp.wt_a * lt;
+            wb += cp.wn_b * ln + cp.wt_b * lt;
         }
         bodies.vel[a] = va;
         bodies.angvel[a] = wa;
@@ -172,10 +173,10 @@ pub fn warm_start<S: Scalar>(contacts: &[Contact<S>], bodies: &mut Bodies<S>) {
 ///
 /// ```text
 /// for each point:                         // friction first: non-penetration matters more
-///     vt = (vB + ωB×rB − vA − ωA×rA)·t
-///     λt' = clamp(λt − mt·vt, −μλn, μλn); apply (λt' − λt)·t; λt = λt'
+///     vt = t·(vB − vA) + ωB (rB × t) − ωA (rA × t)
+///     λt' = clamp(λt − mt·vt, −μλn, μλn); apply (λt' − λt) along t; λt = λt'
 /// if one point or no block solver:
-///     for each point: vn = dv·n;  λn' = max(λn − mn(vn − bias), 0); apply (λn' − λn)·n
+///     for each point: vn likewise;  λn' = max(λn − mn(vn − bias), 0); apply (λn' − λn) along n
 /// else (two points, LCP  vn = K λ + b,  λ ≥ 0, vn ≥ 0, λ·vn = 0, by enumeration):
 ///     b = vn_current − bias − K λ_old
 ///     try both active (λ = −K⁻¹b), point 1 only, point 2 only, none; take the first valid
@@ -183,12 +184,6 @@ pub fn warm_start<S: Scalar>(contacts: &[Contact<S>], bodies: &mut Bodies<S>) {
 pub fn solve_velocity<S: Scalar>(contacts: &mut [Contact<S>], bodies: &mut Bodies<S>) {
     for c in contacts.iter_mut() {
         let (a, b) = (c.a as usize, c.b as usize);
-        let (ma, mb, ia, ib) = (
-            bodies.inv_mass[a],
-            bodies.inv_mass[b],
-            bodies.inv_inertia[a],
-            bodies.inv_inertia[b],
-        );
         let (mut va, mut vb, mut wa, mut wb) = (
             bodies.vel[a],
             bodies.vel[b],
@@ -200,35 +195,31 @@ pub fn solve_velocity<S: Scalar>(contacts: &mut [Contact<S>], bodies: &mut Bodie
         let count = c.solve_count as usize;
 
         for cp in &mut c.points[..count] {
-            let dv = vb + cp.r_b.cross_scalar_left(wb) - va - cp.r_a.cross_scalar_left(wa);
-            let vt = dv.dot(t);
+            let vt = t.dot(vb - va) + wb * cp.rt_b - wa * cp.rt_a;
             let max_f = c.friction * cp.normal_impulse;
             let new = (cp.tangent_impulse - cp.tangent_mass * vt).clamp(-max_f, max_f);
             let lambda = new - cp.tangent_impulse;
             cp.tangent_impulse = new;
-            let imp = t.scale(lambda);
-            va -= imp.scale(ma);
-            wa -= ia * cp.r_a.cross(imp);
-            vb += imp.scale(mb);
-            wb += ib * cp.r_b.cross(imp);
+            va -= c.t_a.scale(lambda);
+            vb += c.t_b.scale(lambda);
+            wa -= cp.wt_a * lambda;
+            wb += cp.wt_b * lambda;
         }
 
         if !c.block {
             for cp in &mut c.points[..count] {
-                let dv = vb + cp.r_b.cross_scalar_left(wb) - va - cp.r_a.cross_scalar_left(wa);
-                let vn = dv.dot(n);
+                let vn = n.dot(vb - va) + wb * cp.rn_b - wa * cp.rn_a;
                 let new =
                     (cp.normal_impulse - cp.normal_mass * (vn - cp.velocity_bias)).max(S::ZERO);
                 let lambda = new - cp.normal_impulse;
                 cp.normal_impulse = new;
-                let imp = n.scale(lambda);
-                va -= imp.scale(ma);
-                wa -= ia * cp.r_a.cross(imp);
-                vb += imp.scale(mb);
-                wb += ib * cp.r_b.cross(imp);
+                va -= c.n_a.scale(lambda);
+                vb += c.n_b.scale(lambda);
+                wa -= cp.wn_a * lambda;
+                wb += cp.wn_b * lambda;
             }
         } else {
-            block_solve(c, &mut va, &mut vb, &mut wa, &mut wb, ma, mb, ia, ib);
+            block_solve(c, &mut va, &mut vb, &mut wa, &mut wb);
         }
 
         bodies.vel[a] = va;
@@ -240,7 +231,6 @@ pub fn solve_velocity<S: Scalar>(contacts: &mut [Contact<S>], bodies: &mut Bodie
 
 /// The two-point normal LCP of Box2D 2.x (see `solve_velocity`). `λ = (λ1, λ2)` are the
 /// accumulated normal impulses; the result replaces them.
-#[allow(clippy::too_many_arguments)]
 #[inline]
 fn block_solve<S: Scalar>(
     c: &mut Contact<S>,
@@ -248,22 +238,19 @@ fn block_solve<S: Scalar>(
     vb: &mut Vec2<S>,
     wa: &mut S,
     wb: &mut S,
-    ma: S,
-    mb: S,
-    ia: S,
-    ib: S,
 ) {
     let n = c.normal;
     let z = S::ZERO;
     let [p1, p2] = &mut c.points;
     let (a1, a2) = (p1.normal_impulse, p2.normal_impulse);
-    let dv1 = *vb + p1.r_b.cross_scalar_left(*wb) - *va - p1.r_a.cross_scalar_left(*wa);
-    let dv2 = *vb + p2.r_b.cross_scalar_left(*wb) - *va - p2.r_a.cross_scalar_left(*wa);
+    let dv = n.dot(*vb - *va);
+    let vn1 = dv + *wb * p1.rn_b - *wa * p1.rn_a;
+    let vn2 = dv + *wb * p2.rn_b - *wa * p2.rn_a;
     let [k11, k12, k22] = c.k;
     let [i11, i12, i21, i22] = c.inv_k;
     // b' = vn − bias − K·a
-    let bx = dv1.dot(n) - p1.velocity_bias - (k11 * a1 + k12 * a2);
-    let by = dv2.dot(n) - p2.velocity_bias - (k12 * a1 + k22 * a2);
+    let bx = vn1 - p1.velocity_bias - (k11 * a1 + k12 * a2);
+    let by = vn2 - p2.velocity_bias - (k12 * a1 + k22 * a2);
 
     let (x1, x2) = 'found: {
         // Both points active: x = −K⁻¹ b.
@@ -274,14 +261,12 @@ fn block_solve<S: Scalar>(
         }
         // Point 1 only: x2 = 0, vn1 = 0.
         let x1 = -(p1.normal_mass * bx);
-        let vn2 = k12 * x1 + by;
-        if x1 >= z && vn2 >= z {
+        if x1 >= z && k12 * x1 + by >= z {
             break 'found (x1, z);
         }
         // Point 2 only: x1 = 0, vn2 = 0.
         let x2 = -(p2.normal_mass * by);
-        let vn1 = k12 * x2 + bx;
-        if x2 >= z && vn1 >= z {
+        if x2 >= z && k12 * x2 + bx >= z {
             break 'found (z, x2);
         }
         // Neither: both separating.
@@ -292,13 +277,11 @@ fn block_solve<S: Scalar>(
         (a1, a2)
     };
     let (d1, d2) = (x1 - a1, x2 - a2);
-    let i1 = n.scale(d1);
-    let i2 = n.scale(d2);
-    let total = i1 + i2;
-    *va -= total.scale(ma);
-    *wa -= ia * (p1.r_a.cross(i1) + p2.r_a.cross(i2));
-    *vb += total.scale(mb);
-    *wb += ib * (p1.r_b.cross(i1) + p2.r_b.cross(i2));
+    let d = d1 + d2;
+    *va -= c.n_a.scale(d);
+    *vb += c.n_b.scale(d);
+    *wa -= p1.wn_a * d1 + p2.wn_a * d2;
+    *wb += p1.wn_b * d1 + p2.wn_b * d2;
     p1.normal_impulse = x1;
     p2.normal_impulse = x2;
 }

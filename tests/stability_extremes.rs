@@ -46,8 +46,9 @@ fn run(
         );
     }
     let overlap_after_tap = measure::penetration(&w).max;
+    let name = std::thread::current().name().unwrap_or("?").to_string();
     println!(
-        "settle {settle_steps:?}, tap Γ = {gamma}: rest {tap_steps:?}, overlap {overlap_after_tap:.4}"
+        "{name}: settle {settle_steps:?}, tap Γ = {gamma}: rest {tap_steps:?}, overlap {overlap_after_tap:.4}"
     );
     Outcome {
         settle_steps,
@@ -91,9 +92,10 @@ fn huge_tap_gamma_100() {
 
 #[test]
 fn frictionless_mu_0() {
-    // Without friction the pile keeps sliding after a tap (only impacts faster than the
-    // restitution threshold lose energy to ε; slow ones are inelastic but sliding is free), so
-    // it does not reach rest within the cap: the protocol's per-tap cap reports such taps.
+    // Without friction sliding costs no energy, so a frictionless pile takes far longer to
+    // come to rest (seen: 8000 steps for the deposit, 4000+ after a tap, and in one solver
+    // variant not within 8000); whether it rests within the cap is not asserted — the
+    // protocol's per-tap cap reports such taps.
     let o = run(ShapeKind::Polygon(5), 200, 5.0, 8000, |cfg| {
         cfg.materials.particle_particle.friction = Fx::ZERO;
         cfg.materials.particle_wall.friction = Fx::ZERO;

@@ -11,7 +11,7 @@
 //!   seed 2), the typical one 0.005–0.008 r. Position correction ignores overlaps below the
 //!   linear slop (0.005 r) and stops iterating once every overlap is below 3 slops, as Box2D 2.x;
 //! - at rest at every one of the 2000 steps (every |v| ≤ 0.01, r|ω| ≤ 0.0349);
-//! - creep (largest displacement of any particle over the 2000 steps) ≤ 0.03 r; seen: ≤ 0.0072 r
+//! - creep (largest displacement of any particle over the 2000 steps) ≤ 0.03 r; seen: ≤ 0.014 r
 //!   with seed 1, ≤ 0.026 r over seeds 1–3;
 //! - energy: kinetic energy at the end stays at the rest level, and the total mechanical
 //!   energy rises by at most M·g·slop (the centre of mass rises by less than one linear slop).
