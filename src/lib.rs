@@ -4,6 +4,7 @@
 #![deny(clippy::float_arithmetic)]
 
 pub mod broadphase;
+pub mod cli;
 pub mod collide;
 pub mod config;
 pub mod contact;
@@ -14,6 +15,8 @@ pub mod measure;
 pub mod num;
 pub mod protocol;
 pub mod rng;
+pub mod run;
+pub mod scene;
 pub mod scenes;
 pub mod shape;
 pub mod solver;

@@ -90,3 +90,239 @@ pub fn penetration<S: Scalar>(w: &World<S>) -> Penetration {
         points: count,
     }
 }
+
+// --- packing height and packing fraction -------------------------------------------------------
+
+/// The packing fraction of a pile, by the paper's estimator and by exact areas.
+///
+/// Definitions (all heights measured from the box floor):
+///
+/// - **packing height** `H`: the mean height of the `k` highest particle centres, with
+///   `k = round(W / 2R)` (one layer's worth: 12 for the paper's box and unit particles),
+///   `W` the box width and `R` the particles' bounding radius. Averaging over a layer keeps one
+///   particle perched on top from moving `H`.
+/// - **slab**: `H/4 ≤ y < 3H/4` across the full inner width `[0, W]` — half the packing
+///   height, centred at mid-height, as in the paper.
+/// - **φ (number density)**: `n · A / (W · H/2)` with `n` the number of particle centres in the
+///   slab and `A` the area of one particle (the core N-gon or disk).
+/// - **φ_area**: the total area of the particles clipped to the slab, divided by the slab's
+///   area; a second estimator that does not count whole particles at the slab's edges.
+#[derive(Copy, Clone, Debug, Default, PartialEq)]
+pub struct PackingFraction {
+    pub phi: f64,
+    pub phi_area: f64,
+    pub height: f64,
+    pub in_slab: usize,
+}
+
+/// φ and φ_area of the current pile (see [`PackingFraction`]).
+pub fn packing_fraction<S: Scalar>(w: &World<S>) -> PackingFraction {
+    let n = w.body_count();
+    if n == 0 {
+        return PackingFraction::default();
+    }
+    let floor = w.container().y.to_f64();
+    let width = w.config().container.width.to_f64();
+    let mut heights: Vec<f64> = w.positions().iter().map(|p| p.y.to_f64() - floor).collect();
+    heights.sort_by(|a, b| b.total_cmp(a));
+    let bound = w
+        .shapes()
+        .iter()
+        .map(|s| s.bounding_radius().to_f64())
+        .fold(0.0, f64::max);
+    let k = ((width / (2.0 * bound)).round() as usize).clamp(1, n);
+    let height = heights[..k].iter().sum::<f64>() / k as f64;
+    let (lo, hi) = (0.25 * height, 0.75 * height);
+    let slab_area = width * (hi - lo);
+    let mut in_slab = 0;
+    let mut count_area = 0.0;
+    let mut clipped_area = 0.0;
+    for i in 0..n {
+        let y = w.positions()[i].y.to_f64() - floor;
+        let shape = w.shape_of(i);
+        if y >= lo && y < hi {
+            in_slab += 1;
+            count_area += shape.area().to_f64();
+        }
+        clipped_area += area_in_band(w, i, floor + lo, floor + hi);
+    }
+    if slab_area <= 0.0 {
+        return PackingFraction {
+            phi: 0.0,
+            phi_area: 0.0,
+            height,
+            in_slab,
+        };
+    }
+    PackingFraction {
+        phi: count_area / slab_area,
+        phi_area: clipped_area / slab_area,
+        height,
+        in_slab,
+    }
+}
+
+/// Area of body `i`'s core shape between the horizontal lines `y0 < y1` (world heights).
+pub fn area_in_band<S: Scalar>(w: &World<S>, i: usize, y0: f64, y1: f64) -> f64 {
+    let shape = w.shape_of(i);
+    let p = w.positions()[i].to_f64();
+    if shape.is_disk() {
+        let r = shape.radius().to_f64();
+        return disk_area_below(p.y, r, y1) - disk_area_below(p.y, r, y0);
+    }
+    let q = w.rotations()[i];
+    let (c, s) = (q.c.to_f64(), q.s.to_f64());
+    let mut poly: Vec<(f64, f64)> = shape
+        .vertices()
+        .iter()
+        .map(|v| {
+            let (x, y) = (v.x.to_f64(), v.y.to_f64());
+            (p.x + c * x - s * y, p.y + s * x + c * y)
+        })
+        .collect();
+    poly = clip_below(&poly, y1);
+    poly = clip_above(&poly, y0);
+    shoelace(&poly)
+}
+
+/// Keep the part of a polygon with `y ≤ line`.
+fn clip_below(poly: &[(f64, f64)], line: f64) -> Vec<(f64, f64)> {
+    clip(poly, |p| line - p.1, line)
+}
+
+/// Keep the part of a polygon with `y ≥ line`.
+fn clip_above(poly: &[(f64, f64)], line: f64) -> Vec<(f64, f64)> {
+    clip(poly, |p| p.1 - line, line)
+}
+
+/// Sutherland–Hodgman against one horizontal line: keep `inside(p) ≥ 0`.
+fn clip(poly: &[(f64, f64)], inside: impl Fn(&(f64, f64)) -> f64, line: f64) -> Vec<(f64, f64)> {
+    let n = poly.len();
+    let mut out = Vec::with_capacity(n + 2);
+    for k in 0..n {
+        let (a, b) = (poly[k], poly[(k + 1) % n]);
+        let (da, db) = (inside(&a), inside(&b));
+        if da >= 0.0 {
+            out.push(a);
+        }
+        if (da >= 0.0) != (db >= 0.0) {
+            let t = da / (da - db);
+            out.push((a.0 + t * (b.0 - a.0), line));
+        }
+    }
+    out
+}
+
+fn shoelace(poly: &[(f64, f64)]) -> f64 {
+    let n = poly.len();
+    if n < 3 {
+        return 0.0;
+    }
+    let mut twice = 0.0;
+    for k in 0..n {
+        let (a, b) = (poly[k], poly[(k + 1) % n]);
+        twice += a.0 * b.1 - b.0 * a.1;
+    }
+    0.5 * twice.abs()
+}
+
+/// Area of the disk of radius `r` centred at height `cy` lying below the line `y`.
+fn disk_area_below(cy: f64, r: f64, y: f64) -> f64 {
+    let u = ((y - cy) / r).clamp(-1.0, 1.0);
+    r * r * (u * (1.0 - u * u).sqrt() + asin(u) + core::f64::consts::FRAC_PI_2)
+}
+
+/// arcsin in plain IEEE arithmetic (no libm, so φ_area is the same on every platform): the
+/// Taylor series on |x| ≤ 1/2 (terms to x⁶¹, error < 10⁻¹⁷), and
+/// asin x = π/2 − 2 asin √((1 − x)/2) above.
+pub fn asin(x: f64) -> f64 {
+    let a = x.abs();
+    let r = if a <= 0.5 {
+        asin_series(a)
+    } else {
+        core::f64::consts::FRAC_PI_2 - 2.0 * asin_series(((1.0 - a) * 0.5).sqrt())
+    };
+    if x < 0.0 { -r } else { r }
+}
+
+fn asin_series(x: f64) -> f64 {
+    // Σ c_k x^(2k+1), c_0 = 1, c_k = c_{k−1} · (2k−1)² / ((2k)(2k+1)) · ... written by term
+    // ratio: t_k = t_{k−1} · x² · (2k−1)² / ((2k)(2k+1)).
+    let x2 = x * x;
+    let mut term = x;
+    let mut sum = x;
+    for k in 1..31 {
+        let k = k as f64;
+        term *= x2 * (2.0 * k - 1.0) * (2.0 * k - 1.0) / ((2.0 * k) * (2.0 * k + 1.0));
+        sum += term;
+    }
+    sum
+}
+
+/// Statistics of a sample: size, mean, sample standard deviation (n − 1), standard error of
+/// the mean (std / √n).
+#[derive(Copy, Clone, Debug, Default, PartialEq)]
+pub struct Stats {
+    pub n: usize,
+    pub mean: f64,
+    pub std: f64,
+    pub sem: f64,
+}
+
+pub fn stats(xs: &[f64]) -> Stats {
+    let n = xs.len();
+    if n == 0 {
+        return Stats::default();
+    }
+    let mean = xs.iter().sum::<f64>() / n as f64;
+    if n == 1 {
+        return Stats {
+            n,
+            mean,
+            std: 0.0,
+            sem: 0.0,
+        };
+    }
+    let var = xs.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1) as f64;
+    let std = var.sqrt();
+    Stats {
+        n,
+        mean,
+        std,
+        sem: std / (n as f64).sqrt(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn asin_matches_libm() {
+        for i in -1000..=1000 {
+            let x = i as f64 / 1000.0;
+            assert!(
+                (asin(x) - x.asin()).abs() < 2e-15,
+                "{x}: {} vs {}",
+                asin(x),
+                x.asin()
+            );
+        }
+    }
+
+    #[test]
+    fn disk_band_areas_add_up() {
+        let r = 1.3;
+        assert!((disk_area_below(0.0, r, 5.0) - core::f64::consts::PI * r * r).abs() < 1e-14);
+        assert!((disk_area_below(0.0, r, 0.0) - 0.5 * core::f64::consts::PI * r * r).abs() < 1e-14);
+        assert_eq!(disk_area_below(0.0, r, -2.0), 0.0);
+    }
+
+    #[test]
+    fn stats_of_a_known_sample() {
+        let s = stats(&[1.0, 2.0, 3.0, 4.0]);
+        assert_eq!((s.n, s.mean), (4, 2.5));
+        assert!((s.std - (5.0f64 / 3.0).sqrt()).abs() < 1e-15);
+        assert!((s.sem - s.std / 2.0).abs() < 1e-15);
+    }
+}

@@ -3,3 +3,4 @@
 //! each tap.
 
 pub mod deposition;
+pub mod schedule;

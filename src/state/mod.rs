@@ -2,6 +2,7 @@
 //! the versioned checkpoint (with the protocol issue). Both read the world only at step
 //! boundaries and cover everything that shapes its future.
 
+pub mod checkpoint;
 pub mod hash;
 
 pub use hash::{StateHash, state_bytes, state_hash};

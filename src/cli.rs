@@ -1,0 +1,282 @@
+//! The command line: raw arguments → validated options → library calls. Every user mistake
+//! ends as one line on stderr ("error: what, where, what to do") and exit code 2; a run that
+//! fails while running exits 1; an interrupted run (Ctrl-C, SIGTERM) exits 3 after writing a
+//! checkpoint, and a run stopped by `--max-wall` exits 4, both resumable with `--resume`.
+
+use crate::run::{self, RunEnd, RunError, RunOptions};
+use crate::scene::{Scene, ShapeSpec, preset_text};
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::Duration;
+
+pub const EXIT_OK: i32 = 0;
+pub const EXIT_FAILED: i32 = 1;
+pub const EXIT_USAGE: i32 = 2;
+pub const EXIT_INTERRUPTED: i32 = 3;
+pub const EXIT_WALL_LIMIT: i32 = 4;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "polytap",
+    version,
+    about = "Bit-reproducible tapping of granular polygons (Carlevaro & Pugnaloni)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run one scene through its tapping protocol into a run directory.
+    Run(RunArgs),
+    /// Check or print scene files.
+    Scene {
+        #[command(subcommand)]
+        command: SceneCommand,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum SceneCommand {
+    /// Parse and validate a scene file; print a one-line summary.
+    Validate { file: PathBuf },
+    /// Print a built-in preset as a complete, commented scene file (paper, quick).
+    Show { preset: String },
+}
+
+#[derive(Args, Debug)]
+struct RunArgs {
+    /// A built-in preset (paper, quick).
+    #[arg(long, conflicts_with_all = ["scene", "resume"])]
+    preset: Option<String>,
+    /// A scene file (TOML).
+    #[arg(long, conflicts_with = "resume")]
+    scene: Option<PathBuf>,
+    /// Continue the run in this directory from its last checkpoint.
+    #[arg(long)]
+    resume: Option<PathBuf>,
+    /// Override the particle shape: a number of sides (3..=64) or "disk".
+    #[arg(long)]
+    shape: Option<String>,
+    /// Override the placement seed.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Override the number of particles.
+    #[arg(long)]
+    particles: Option<i64>,
+    /// Override the scalar: fixed or f64.
+    #[arg(long)]
+    scalar: Option<String>,
+    /// Override the number of taps between checkpoints.
+    #[arg(long)]
+    checkpoint_every: Option<i64>,
+    /// The run directory to create.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Replace the polytap files of an existing run directory.
+    #[arg(long)]
+    force: bool,
+    /// No progress output.
+    #[arg(long)]
+    quiet: bool,
+    /// Stop cleanly with a checkpoint before this much wall time (e.g. 90s, 45m, 2h, 01:30:00); exit code 4.
+    #[arg(long)]
+    max_wall: Option<String>,
+}
+
+/// Parse a duration: `90`, `90s`, `45m`, `2h`, `1h30m`, or `HH:MM:SS`.
+pub fn parse_duration(s: &str) -> Result<Duration, String> {
+    let bad = || {
+        format!("--max-wall {s:?} is not a duration (allowed: e.g. 90s, 45m, 2h, 1h30m, 01:30:00)")
+    };
+    if s.contains(':') {
+        let parts: Vec<&str> = s.split(':').collect();
+        if parts.len() != 3 {
+            return Err(bad());
+        }
+        let n: Vec<u64> = parts
+            .iter()
+            .map(|p| p.parse::<u64>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| bad())?;
+        return Ok(Duration::from_secs(n[0] * 3600 + n[1] * 60 + n[2]));
+    }
+    let mut total = 0u64;
+    let mut num = String::new();
+    for ch in s.chars() {
+        if ch.is_ascii_digit() {
+            num.push(ch);
+            continue;
+        }
+        let v: u64 = num.parse().map_err(|_| bad())?;
+        num.clear();
+        total += v * match ch {
+            's' => 1,
+            'm' => 60,
+            'h' => 3600,
+            'd' => 86400,
+            _ => return Err(bad()),
+        };
+    }
+    if !num.is_empty() {
+        total += num.parse::<u64>().map_err(|_| bad())?;
+    }
+    if total == 0 {
+        return Err(bad());
+    }
+    Ok(Duration::from_secs(total))
+}
+
+/// Entry point: returns the process exit code.
+pub fn main() -> i32 {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Run(args) => run_command(args),
+        Command::Scene { command } => scene_command(command),
+    }
+}
+
+fn fail(code: i32, msg: impl std::fmt::Display) -> i32 {
+    eprintln!("error: {msg}");
+    code
+}
+
+fn scene_command(cmd: SceneCommand) -> i32 {
+    match cmd {
+        SceneCommand::Show { preset } => match preset_text(&preset) {
+            Ok(text) => {
+                print!("{text}");
+                EXIT_OK
+            }
+            Err(e) => fail(EXIT_USAGE, e),
+        },
+        SceneCommand::Validate { file } => match load_scene_file(&file) {
+            Ok(s) => {
+                let schedule = s.schedule();
+                println!(
+                    "{}: ok — {} × {} in a {} × {} box, {} levels × {} taps = {} taps, scalar {}",
+                    file.display(),
+                    s.particles.count,
+                    s.shape_kind(),
+                    s.container.width,
+                    s.container.height,
+                    schedule.levels.len(),
+                    schedule.taps_per_level,
+                    schedule.total_taps(),
+                    s.scalar
+                );
+                EXIT_OK
+            }
+            Err(e) => fail(EXIT_USAGE, e),
+        },
+    }
+}
+
+fn load_scene_file(path: &PathBuf) -> Result<Scene, String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read scene file {}: {e}", path.display()))?;
+    Scene::from_toml(&text).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// A stop flag set by Ctrl-C / SIGTERM (a second signal exits at once).
+pub fn install_stop_handler() -> Arc<AtomicBool> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    let count = Arc::new(AtomicUsize::new(0));
+    let _ = ctrlc::set_handler(move || {
+        if count.fetch_add(1, Ordering::SeqCst) > 0 {
+            std::process::exit(130);
+        }
+        s.store(true, Ordering::SeqCst);
+    });
+    stop
+}
+
+fn run_command(a: RunArgs) -> i32 {
+    let max_wall = match a.max_wall.as_deref().map(parse_duration).transpose() {
+        Ok(d) => d,
+        Err(e) => return fail(EXIT_USAGE, e),
+    };
+    let mut opts = RunOptions {
+        force: a.force,
+        quiet: a.quiet,
+        stop: Arc::new(AtomicBool::new(false)),
+        max_wall,
+        label: None,
+    };
+    let result = if let Some(dir) = &a.resume {
+        let overrides = [
+            a.shape.is_some(),
+            a.seed.is_some(),
+            a.particles.is_some(),
+            a.scalar.is_some(),
+            a.checkpoint_every.is_some(),
+            a.out.is_some(),
+            a.force,
+        ];
+        if overrides.iter().any(|&o| o) {
+            return fail(
+                EXIT_USAGE,
+                "--resume continues a run exactly as it was started; it takes no overrides, --out or --force",
+            );
+        }
+        opts.stop = install_stop_handler();
+        run::resume(dir, &opts)
+    } else {
+        let mut scene = match (&a.preset, &a.scene) {
+            (Some(p), None) => match Scene::preset(p) {
+                Ok(s) => s,
+                Err(e) => return fail(EXIT_USAGE, e),
+            },
+            (None, Some(f)) => match load_scene_file(f) {
+                Ok(s) => s,
+                Err(e) => return fail(EXIT_USAGE, e),
+            },
+            _ => {
+                return fail(
+                    EXIT_USAGE,
+                    "give a scene: --preset NAME (paper, quick), --scene FILE, or --resume DIR",
+                );
+            }
+        };
+        if let Some(s) = &a.shape {
+            match ShapeSpec::parse_cli(s) {
+                Ok(spec) => scene.particles.shape = spec,
+                Err(e) => return fail(EXIT_USAGE, e),
+            }
+        }
+        if let Some(seed) = a.seed {
+            scene.preparation.seed = seed;
+        }
+        if let Some(n) = a.particles {
+            scene.particles.count = n;
+        }
+        if let Some(s) = &a.scalar {
+            scene.scalar = s.clone();
+        }
+        if let Some(k) = a.checkpoint_every {
+            scene.protocol.checkpoint_every = k;
+        }
+        if let Err(e) = scene.validate() {
+            return fail(EXIT_USAGE, format!("after the command-line overrides: {e}"));
+        }
+        let Some(out) = &a.out else {
+            return fail(
+                EXIT_USAGE,
+                "--out DIR is required: the run directory to create",
+            );
+        };
+        opts.stop = install_stop_handler();
+        run::start(&scene, out, &opts)
+    };
+    match result {
+        Ok(RunEnd::Finished) => EXIT_OK,
+        Ok(RunEnd::Interrupted) => EXIT_INTERRUPTED,
+        Ok(RunEnd::WallLimit) => EXIT_WALL_LIMIT,
+        Err(RunError::Input(m)) => fail(EXIT_USAGE, m),
+        Err(RunError::Failed(m)) => fail(EXIT_FAILED, m),
+    }
+}

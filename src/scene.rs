@@ -1,0 +1,636 @@
+//! Scene files: the TOML schema of a run (particles, box, gravity, materials, solver knobs,
+//! rest criterion, preparation, protocol, scalar), its validation, and the built-in presets.
+//!
+//! Parsing rejects unknown keys and missing required keys with the parser's message (which
+//! names the key, the line and the column); validation then rejects impossible values with a
+//! message that names the key and says what is allowed. A scene converts into a
+//! [`WorldConfig`] for either scalar at this boundary — the only place decimals from a file
+//! enter the engine (`Scalar::from_f64`, the nearest representable value).
+//!
+//! Float arithmetic is allowed here for validating decimals (range checks such as
+//! `skin ≤ radius/4`); no value computed here enters the engine — only the file's own
+//! decimals, through `Scalar::from_f64`.
+#![allow(clippy::float_arithmetic)]
+
+use crate::config::{
+    Bounds, BoxSpec, Material, Materials, RestCriterion, SolverParams, WorldConfig,
+};
+use crate::num::{Fx, Scalar, ScalarKind, Vec2};
+use crate::protocol::schedule::{Level, Schedule};
+use crate::shape::{MAX_POLYGON_SIDES, MIN_POLYGON_SIDES, Shape, ShapeError, ShapeKind};
+use core::fmt;
+use serde::{Deserialize, Serialize};
+
+/// The built-in presets, embedded in the binary.
+pub const PRESETS: [(&str, &str); 2] = [
+    ("paper", include_str!("../scenes/paper.toml")),
+    ("quick", include_str!("../scenes/quick.toml")),
+];
+
+/// A scene file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// "fixed" (Q32.32, bit-reproducible; the default) or "f64" (same-platform reference).
+    #[serde(default = "default_scalar")]
+    pub scalar: String,
+    pub particles: Particles,
+    #[serde(rename = "box")]
+    pub container: BoxSection,
+    #[serde(default)]
+    pub gravity: Gravity,
+    #[serde(default)]
+    pub materials: MaterialsSection,
+    #[serde(default)]
+    pub solver: SolverSection,
+    #[serde(default)]
+    pub rest: RestSection,
+    pub preparation: Preparation,
+    pub protocol: Protocol,
+}
+
+fn default_scalar() -> String {
+    "fixed".into()
+}
+
+/// A shape in a scene file: a number of sides, or the word "disk".
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum ShapeSpec {
+    Sides(i64),
+    Name(String),
+}
+
+impl ShapeSpec {
+    pub fn parse_cli(s: &str) -> Result<ShapeSpec, String> {
+        if s.eq_ignore_ascii_case("disk") {
+            return Ok(ShapeSpec::Name("disk".into()));
+        }
+        s.parse::<i64>().map(ShapeSpec::Sides).map_err(|_| {
+            format!("--shape {s:?} is not a shape (allowed: a number of sides {MIN_POLYGON_SIDES}..={MAX_POLYGON_SIDES}, or \"disk\")")
+        })
+    }
+    pub fn label(&self) -> String {
+        match self {
+            ShapeSpec::Sides(n) => n.to_string(),
+            ShapeSpec::Name(s) => s.clone(),
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Particles {
+    pub shape: ShapeSpec,
+    pub count: i64,
+    #[serde(default = "one")]
+    pub radius: f64,
+    #[serde(default = "default_skin")]
+    pub skin: f64,
+    #[serde(default = "default_density")]
+    pub density: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+fn default_skin() -> f64 {
+    0.01
+}
+fn default_density() -> f64 {
+    core::f64::consts::FRAC_1_PI
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoxSection {
+    pub width: f64,
+    pub height: f64,
+    #[serde(default = "default_skin")]
+    pub wall_skin: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Gravity {
+    pub x: f64,
+    pub y: f64,
+}
+
+impl Default for Gravity {
+    fn default() -> Self {
+        Gravity { x: 0.0, y: -1.0 }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialPair {
+    pub friction: f64,
+    pub restitution: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialsSection {
+    pub particle_particle: MaterialPair,
+    pub particle_wall: MaterialPair,
+}
+
+impl Default for MaterialsSection {
+    fn default() -> Self {
+        MaterialsSection {
+            particle_particle: MaterialPair {
+                friction: 0.5,
+                restitution: 0.058,
+            },
+            particle_wall: MaterialPair {
+                friction: 0.07,
+                restitution: 0.058,
+            },
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SolverSection {
+    pub dt: f64,
+    pub velocity_iterations: i64,
+    pub position_iterations: i64,
+    pub linear_slop: f64,
+    pub baumgarte: f64,
+    pub max_linear_correction: f64,
+    pub restitution_threshold: f64,
+    pub contact_margin: f64,
+    pub max_translation: f64,
+    pub max_rotation: f64,
+    pub block_solver: bool,
+}
+
+impl Default for SolverSection {
+    fn default() -> Self {
+        SolverSection {
+            dt: 0.035_355_339_059_327_376,
+            velocity_iterations: 20,
+            position_iterations: 20,
+            linear_slop: 0.005,
+            baumgarte: 0.2,
+            max_linear_correction: 0.2,
+            restitution_threshold: 1.0,
+            contact_margin: 0.01,
+            max_translation: 2.0,
+            max_rotation: core::f64::consts::FRAC_PI_2,
+            block_solver: true,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RestSection {
+    pub linear: f64,
+    pub angular: f64,
+    pub duration: f64,
+}
+
+impl Default for RestSection {
+    fn default() -> Self {
+        RestSection {
+            linear: 0.01,
+            angular: 0.034_906_585_039_886_59,
+            duration: 0.5,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Preparation {
+    pub seed: u64,
+    #[serde(default = "default_settle_cap")]
+    pub settle_step_cap: i64,
+}
+
+fn default_settle_cap() -> i64 {
+    100_000
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Ramp {
+    pub from: f64,
+    pub to: f64,
+    pub step: f64,
+    #[serde(default = "yes")]
+    pub back: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Protocol {
+    pub taps_per_level: i64,
+    pub average_last: i64,
+    #[serde(default = "default_step_cap")]
+    pub step_cap: i64,
+    #[serde(default = "default_checkpoint_every")]
+    pub checkpoint_every: i64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ramp: Option<Ramp>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub levels: Option<Vec<f64>>,
+}
+
+fn default_step_cap() -> i64 {
+    20_000
+}
+fn default_checkpoint_every() -> i64 {
+    25
+}
+
+/// A scene that cannot be used: which key, what is wrong, what is allowed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneError {
+    pub message: String,
+}
+
+impl SceneError {
+    fn key(key: &str, problem: impl fmt::Display, allowed: &str) -> SceneError {
+        SceneError {
+            message: format!("{key}: {problem} (allowed: {allowed})"),
+        }
+    }
+}
+
+impl fmt::Display for SceneError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for SceneError {}
+
+impl Scene {
+    /// Parse and validate a scene from TOML text.
+    pub fn from_toml(text: &str) -> Result<Scene, SceneError> {
+        let scene: Scene = toml::from_str(text).map_err(|e| SceneError {
+            message: one_line(&e.to_string()),
+        })?;
+        scene.validate()?;
+        Ok(scene)
+    }
+
+    /// A built-in preset by name.
+    pub fn preset(name: &str) -> Result<Scene, SceneError> {
+        let text = preset_text(name)?;
+        Scene::from_toml(text).map_err(|e| SceneError {
+            message: format!("built-in preset {name}: {e}"),
+        })
+    }
+
+    /// The resolved scene as TOML (every key explicit).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a scene always serialises")
+    }
+
+    pub fn scalar_kind(&self) -> ScalarKind {
+        if self.scalar == "f64" {
+            ScalarKind::F64
+        } else {
+            ScalarKind::Fixed
+        }
+    }
+
+    pub fn shape_kind(&self) -> ShapeKind {
+        match &self.particles.shape {
+            ShapeSpec::Sides(n) => ShapeKind::Polygon(*n as u8),
+            ShapeSpec::Name(_) => ShapeKind::Disk,
+        }
+    }
+
+    /// Check every value; the error names the key and says what is allowed.
+    pub fn validate(&self) -> Result<(), SceneError> {
+        if self.scalar != "fixed" && self.scalar != "f64" {
+            return Err(SceneError::key(
+                "scalar",
+                format!("{:?} is not a scalar", self.scalar),
+                "\"fixed\" or \"f64\"",
+            ));
+        }
+        let p = &self.particles;
+        match &p.shape {
+            ShapeSpec::Sides(n)
+                if *n < MIN_POLYGON_SIDES as i64 || *n > MAX_POLYGON_SIDES as i64 =>
+            {
+                return Err(SceneError::key(
+                    "particles.shape",
+                    format!("{n} sides"),
+                    &format!("{MIN_POLYGON_SIDES}..={MAX_POLYGON_SIDES} sides, or \"disk\""),
+                ));
+            }
+            ShapeSpec::Name(s) if s != "disk" => {
+                return Err(SceneError::key(
+                    "particles.shape",
+                    format!("{s:?} is not a shape"),
+                    &format!(
+                        "a number of sides {MIN_POLYGON_SIDES}..={MAX_POLYGON_SIDES}, or \"disk\""
+                    ),
+                ));
+            }
+            _ => {}
+        }
+        if p.count < 1 || p.count > 100_000 {
+            return Err(SceneError::key("particles.count", p.count, "1 to 100000"));
+        }
+        finite_in("particles.radius", p.radius, 1.0 / 1024.0, 1024.0)?;
+        finite_in("particles.skin", p.skin, 0.0, p.radius / 4.0)?;
+        finite_in("particles.density", p.density, 1e-6, 1000.0)?;
+        let b = &self.container;
+        finite_in("box.height", b.height, 1e-3, 100_000.0)?;
+        finite_in("box.wall_skin", b.wall_skin, 0.0, 1.0)?;
+        let diameter = 2.0
+            * (p.radius
+                + if self.shape_kind() == ShapeKind::Disk {
+                    0.0
+                } else {
+                    p.skin
+                }
+                + b.wall_skin);
+        if !(b.width.is_finite() && b.width > diameter && b.width <= 100_000.0) {
+            return Err(SceneError::key(
+                "box.width",
+                format!("{} does not fit a particle {diameter} across", b.width),
+                "wider than one particle (2·(radius + skin + wall_skin)), at most 100000",
+            ));
+        }
+        finite_in("gravity.x", self.gravity.x, -1000.0, 1000.0)?;
+        finite_in("gravity.y", self.gravity.y, -1000.0, 1000.0)?;
+        for (pair, m) in [
+            ("particle_particle", &self.materials.particle_particle),
+            ("particle_wall", &self.materials.particle_wall),
+        ] {
+            finite_in(
+                &format!("materials.{pair}.friction"),
+                m.friction,
+                0.0,
+                100.0,
+            )?;
+            finite_in(
+                &format!("materials.{pair}.restitution"),
+                m.restitution,
+                0.0,
+                1.0,
+            )?;
+        }
+        let s = &self.solver;
+        if !(s.dt.is_finite() && s.dt > 0.0 && s.dt <= 1.0) {
+            return Err(SceneError::key(
+                "solver.dt",
+                s.dt,
+                "0 < dt ≤ 1 (the paper uses 0.0353553)",
+            ));
+        }
+        int_in("solver.velocity_iterations", s.velocity_iterations, 1, 1000)?;
+        int_in("solver.position_iterations", s.position_iterations, 0, 1000)?;
+        finite_in("solver.linear_slop", s.linear_slop, 0.0, 10.0)?;
+        finite_in("solver.baumgarte", s.baumgarte, 0.0, 1.0)?;
+        finite_in(
+            "solver.max_linear_correction",
+            s.max_linear_correction,
+            0.0,
+            10.0,
+        )?;
+        finite_in(
+            "solver.restitution_threshold",
+            s.restitution_threshold,
+            0.0,
+            10.0,
+        )?;
+        finite_in("solver.contact_margin", s.contact_margin, 0.0, p.radius)?;
+        if !(s.max_translation.is_finite() && s.max_translation > 0.0 && s.max_translation <= 100.0)
+        {
+            return Err(SceneError::key(
+                "solver.max_translation",
+                s.max_translation,
+                "0 < value ≤ 100",
+            ));
+        }
+        if !(s.max_rotation.is_finite()
+            && s.max_rotation > 0.0
+            && s.max_rotation <= core::f64::consts::PI)
+        {
+            return Err(SceneError::key(
+                "solver.max_rotation",
+                s.max_rotation,
+                "0 < value ≤ π",
+            ));
+        }
+        finite_in("rest.linear", self.rest.linear, 0.0, 1000.0)?;
+        finite_in("rest.angular", self.rest.angular, 0.0, 1000.0)?;
+        finite_in("rest.duration", self.rest.duration, 0.0, 1000.0)?;
+        int_in(
+            "preparation.settle_step_cap",
+            self.preparation.settle_step_cap,
+            1,
+            100_000_000,
+        )?;
+        let pr = &self.protocol;
+        int_in("protocol.taps_per_level", pr.taps_per_level, 1, 100_000_000)?;
+        int_in(
+            "protocol.average_last",
+            pr.average_last,
+            1,
+            pr.taps_per_level,
+        )?;
+        int_in("protocol.step_cap", pr.step_cap, 1, 100_000_000)?;
+        int_in(
+            "protocol.checkpoint_every",
+            pr.checkpoint_every,
+            1,
+            100_000_000,
+        )?;
+        match (&pr.ramp, &pr.levels) {
+            (Some(_), Some(_)) => {
+                return Err(SceneError::key(
+                    "protocol",
+                    "both `ramp` and `levels` are given",
+                    "exactly one of `ramp = { from, to, step, back }` or `levels = [Γ, ...]`",
+                ));
+            }
+            (None, None) => {
+                return Err(SceneError::key(
+                    "protocol",
+                    "no schedule (a schedule with no taps)",
+                    "exactly one of `ramp = { from, to, step, back }` or `levels = [Γ, ...]`",
+                ));
+            }
+            (Some(r), None) => {
+                finite_in("protocol.ramp.from", r.from, 0.0, 1000.0)?;
+                finite_in("protocol.ramp.to", r.to, 0.0, r.from)?;
+                if !(r.step.is_finite() && r.step > 0.0 && r.step <= 1000.0) {
+                    return Err(SceneError::key(
+                        "protocol.ramp.step",
+                        r.step,
+                        "0 < step ≤ 1000",
+                    ));
+                }
+                if (r.from - r.to) / r.step > 1_000_000.0 {
+                    return Err(SceneError::key(
+                        "protocol.ramp.step",
+                        r.step,
+                        "at most 10⁶ levels",
+                    ));
+                }
+            }
+            (None, Some(l)) => {
+                if l.is_empty() {
+                    return Err(SceneError::key(
+                        "protocol.levels",
+                        "the list is empty (a schedule with no taps)",
+                        "at least one Γ value",
+                    ));
+                }
+                for (i, &g) in l.iter().enumerate() {
+                    finite_in(&format!("protocol.levels[{i}]"), g, 0.0, 1000.0)?;
+                }
+            }
+        }
+        // The engine-level checks too, so nothing reaches the world unvalidated.
+        self.world_config::<Fx>()
+            .validate()
+            .map_err(|e| SceneError {
+                message: e.to_string(),
+            })?;
+        self.shape::<Fx>()
+            .map_err(|e| SceneError::key("particles", e, "see the message"))?;
+        Ok(())
+    }
+
+    /// The particle shape in scalar `S`.
+    pub fn shape<S: Scalar>(&self) -> Result<Shape<S>, ShapeError> {
+        let p = &self.particles;
+        Shape::from_kind(
+            self.shape_kind(),
+            S::from_f64(p.radius),
+            S::from_f64(p.skin),
+        )
+    }
+
+    /// The expanded Γ schedule.
+    pub fn schedule(&self) -> Schedule {
+        let pr = &self.protocol;
+        let levels: Vec<Level> = match (&pr.ramp, &pr.levels) {
+            (Some(r), _) => Schedule::ramp(
+                Fx::from_f64(r.from),
+                Fx::from_f64(r.to),
+                Fx::from_f64(r.step),
+                r.back,
+            ),
+            (None, Some(l)) => {
+                Schedule::explicit(&l.iter().map(|&g| Fx::from_f64(g)).collect::<Vec<_>>())
+            }
+            (None, None) => Vec::new(),
+        };
+        Schedule {
+            levels,
+            taps_per_level: pr.taps_per_level as u64,
+            average_last: pr.average_last as u64,
+        }
+    }
+
+    /// The world configuration in scalar `S`, with state bounds for the schedule's largest Γ.
+    pub fn world_config<S: Scalar>(&self) -> WorldConfig<S> {
+        let f = S::from_f64;
+        let gravity = Vec2::new(f(self.gravity.x), f(self.gravity.y));
+        let container = BoxSpec {
+            width: f(self.container.width),
+            height: f(self.container.height),
+            wall_skin: f(self.container.wall_skin),
+        };
+        let m = |pair: &MaterialPair| Material {
+            friction: f(pair.friction),
+            restitution: f(pair.restitution),
+        };
+        let s = &self.solver;
+        let solver = SolverParams {
+            dt: f(s.dt),
+            velocity_iterations: s.velocity_iterations.clamp(0, u32::MAX as i64) as u32,
+            position_iterations: s.position_iterations.clamp(0, u32::MAX as i64) as u32,
+            linear_slop: f(s.linear_slop),
+            baumgarte: f(s.baumgarte),
+            max_linear_correction: f(s.max_linear_correction),
+            restitution_threshold: f(s.restitution_threshold),
+            contact_margin: f(s.contact_margin),
+            max_translation: f(s.max_translation),
+            max_rotation: f(s.max_rotation),
+            block_solver: s.block_solver,
+        };
+        let radius = f(self.particles.radius);
+        let max_gamma = S::from_f64(self.schedule().max_gamma().to_f64());
+        WorldConfig {
+            gravity,
+            materials: Materials {
+                particle_particle: m(&self.materials.particle_particle),
+                particle_wall: m(&self.materials.particle_wall),
+            },
+            container,
+            solver,
+            rest: RestCriterion {
+                linear: f(self.rest.linear),
+                angular: f(self.rest.angular),
+                duration: f(self.rest.duration),
+            },
+            bounds: Bounds::derive(gravity, container.height, max_gamma, radius, radius),
+            density: f(self.particles.density),
+        }
+    }
+}
+
+fn finite_in(key: &str, v: f64, lo: f64, hi: f64) -> Result<(), SceneError> {
+    if v.is_finite() && v >= lo && v <= hi {
+        Ok(())
+    } else {
+        Err(SceneError::key(key, v, &format!("{lo} to {hi}")))
+    }
+}
+
+fn int_in(key: &str, v: i64, lo: i64, hi: i64) -> Result<(), SceneError> {
+    if v >= lo && v <= hi {
+        Ok(())
+    } else {
+        Err(SceneError::key(key, v, &format!("{lo} to {hi}")))
+    }
+}
+
+/// The text of a built-in preset.
+pub fn preset_text(name: &str) -> Result<&'static str, SceneError> {
+    PRESETS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, t)| *t)
+        .ok_or_else(|| {
+            let names: Vec<&str> = PRESETS.iter().map(|(n, _)| *n).collect();
+            SceneError {
+                message: format!("no preset named {name:?} (allowed: {})", names.join(", ")),
+            }
+        })
+}
+
+/// Parser messages span several lines (position, the echoed source line, a caret, the
+/// message); keep the position and the message, on one line.
+fn one_line(s: &str) -> String {
+    let echo = |l: &str| {
+        l.starts_with('|')
+            || l.split_once('|')
+                .is_some_and(|(n, _)| n.trim().chars().all(|c| c.is_ascii_digit()))
+    };
+    s.lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !echo(l))
+        .collect::<Vec<_>>()
+        .join(": ")
+}
