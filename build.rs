@@ -16,4 +16,6 @@ fn main() {
     println!("cargo:rustc-env=POLYTAP_GIT_COMMIT={commit}");
     let profile = std::env::var("PROFILE").unwrap_or_else(|_| "unknown".into());
     println!("cargo:rustc-env=POLYTAP_BUILD_PROFILE={profile}");
+    // The same, for integration tests (which cannot read the library's env! values).
+    println!("cargo:rustc-env=POLYTAP_BUILD_PROFILE_TEST={profile}");
 }

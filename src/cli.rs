@@ -37,6 +37,21 @@ enum Command {
         #[command(subcommand)]
         command: SceneCommand,
     },
+    /// Replay the golden scenes and compare every tap's state hash (or re-bless them).
+    Golden(GoldenArgs),
+}
+
+#[derive(Args, Debug)]
+struct GoldenArgs {
+    /// Compare every tap with the committed hashes (the default).
+    #[arg(long, conflicts_with = "bless")]
+    check: bool,
+    /// Rewrite the .hashes files and print which φ values moved.
+    #[arg(long)]
+    bless: bool,
+    /// The golden directory.
+    #[arg(long, default_value = "golden")]
+    dir: PathBuf,
 }
 
 #[derive(Subcommand, Debug)]
@@ -136,7 +151,47 @@ pub fn main() -> i32 {
     match cli.command {
         Command::Run(args) => run_command(args),
         Command::Scene { command } => scene_command(command),
+        Command::Golden(args) => golden_command(args),
     }
+}
+
+fn golden_command(a: GoldenArgs) -> i32 {
+    use crate::golden::{self, GoldenOutcome};
+    let scenes = match golden::scenes_in(&a.dir) {
+        Ok(s) => s,
+        Err(e) => return fail(EXIT_USAGE, e),
+    };
+    let scratch = std::env::temp_dir().join(format!("polytap-golden-{}", std::process::id()));
+    let mut failed = 0;
+    for (name, path) in &scenes {
+        let work = scratch.join(name);
+        match golden::check_one(name, path, &work, a.bless) {
+            Ok(GoldenOutcome::Checked(c)) => {
+                println!("{c}");
+                if !c.matches() {
+                    failed += 1;
+                }
+            }
+            Ok(GoldenOutcome::Blessed { name, moved, new }) => {
+                if new {
+                    println!("golden {name}: created");
+                } else {
+                    println!("{}", golden::moved_table(&name, &moved));
+                }
+            }
+            Err(e) => {
+                eprintln!("error: golden {name}: {e}");
+                failed += 1;
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&scratch);
+    let _ = a.check;
+    if failed > 0 {
+        eprintln!("error: {failed} of {} golden scenes differ", scenes.len());
+        return EXIT_FAILED;
+    }
+    EXIT_OK
 }
 
 fn fail(code: i32, msg: impl std::fmt::Display) -> i32 {
@@ -205,7 +260,7 @@ fn run_command(a: RunArgs) -> i32 {
         quiet: a.quiet,
         stop: Arc::new(AtomicBool::new(false)),
         max_wall,
-        label: None,
+        ..Default::default()
     };
     let result = if let Some(dir) = &a.resume {
         let overrides = [

@@ -11,6 +11,7 @@ pub mod contact;
 pub mod container;
 #[doc(hidden)]
 pub mod fuzzing;
+pub mod golden;
 pub mod measure;
 pub mod num;
 pub mod protocol;
@@ -21,4 +22,5 @@ pub mod scenes;
 pub mod shape;
 pub mod solver;
 pub mod state;
+pub mod sweep;
 pub mod world;

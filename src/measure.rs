@@ -131,21 +131,24 @@ pub fn packing_fraction<S: Scalar>(w: &World<S>) -> PackingFraction {
         .map(|s| s.bounding_radius().to_f64())
         .fold(0.0, f64::max);
     let k = ((width / (2.0 * bound)).round() as usize).clamp(1, n);
+    // heights is sorted (descending), so this sum is order-independent too.
     let height = heights[..k].iter().sum::<f64>() / k as f64;
     let (lo, hi) = (0.25 * height, 0.75 * height);
     let slab_area = width * (hi - lo);
-    let mut in_slab = 0;
-    let mut count_area = 0.0;
-    let mut clipped_area = 0.0;
+    // Sums are taken over sorted terms so the result does not depend on the order in which
+    // the particles were created (f64 addition is not associative).
+    let mut counted: Vec<f64> = Vec::new();
+    let mut clipped: Vec<f64> = Vec::with_capacity(n);
     for i in 0..n {
         let y = w.positions()[i].y.to_f64() - floor;
-        let shape = w.shape_of(i);
         if y >= lo && y < hi {
-            in_slab += 1;
-            count_area += shape.area().to_f64();
+            counted.push(w.shape_of(i).area().to_f64());
         }
-        clipped_area += area_in_band(w, i, floor + lo, floor + hi);
+        clipped.push(area_in_band(w, i, floor + lo, floor + hi));
     }
+    let in_slab = counted.len();
+    let count_area = sorted_sum(&mut counted);
+    let clipped_area = sorted_sum(&mut clipped);
     if slab_area <= 0.0 {
         return PackingFraction {
             phi: 0.0,
@@ -160,6 +163,12 @@ pub fn packing_fraction<S: Scalar>(w: &World<S>) -> PackingFraction {
         height,
         in_slab,
     }
+}
+
+/// Sum in ascending order: the same result for any permutation of the terms.
+fn sorted_sum(xs: &mut [f64]) -> f64 {
+    xs.sort_by(f64::total_cmp);
+    xs.iter().sum()
 }
 
 /// Area of body `i`'s core shape between the horizontal lines `y0 < y1` (world heights).

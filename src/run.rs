@@ -70,6 +70,9 @@ pub struct RunOptions {
     pub max_wall: Option<Duration>,
     /// A prefix for progress lines (used by sweeps).
     pub label: Option<String>,
+    /// Stop (as if interrupted, with a checkpoint) once this many taps are done: a fixed
+    /// checkpoint boundary for tests and the golden harness.
+    pub stop_after: Option<u64>,
 }
 
 /// How a run ended (when it did not fail).
@@ -164,6 +167,59 @@ pub fn resume(dir: &Path, opts: &RunOptions) -> Result<RunEnd, RunError> {
     let taps_done = ckpt.as_ref().map_or(0, |c| c.taps_done);
     truncate_taps(dir, taps_done)?;
     dispatch(&scene, dir, ckpt, opts)
+}
+
+/// Where a run directory stands, from its `run.json` and `taps.csv`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RunStatus {
+    /// No run here yet.
+    NotStarted,
+    /// Finished: every tap done.
+    Done { taps: u64 },
+    /// Started, not finished (running now, interrupted, stopped at a wall-time limit, or
+    /// killed), with the taps written so far.
+    Partial {
+        taps_done: u64,
+        total: u64,
+        state: String,
+    },
+    /// Stopped by an error; the message is the last error line.
+    Failed { taps_done: u64, error: String },
+}
+
+/// The status of the run in `dir`.
+pub fn status(dir: &Path) -> RunStatus {
+    let Ok(text) = std::fs::read_to_string(dir.join(RUN_FILE)) else {
+        return if dir.join(SCENE_FILE).exists() {
+            RunStatus::Partial {
+                taps_done: 0,
+                total: 0,
+                state: "starting".into(),
+            }
+        } else {
+            RunStatus::NotStarted
+        };
+    };
+    let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else {
+        return RunStatus::Failed {
+            taps_done: 0,
+            error: format!("{} is unreadable", dir.join(RUN_FILE).display()),
+        };
+    };
+    let taps_done = v["taps_done"].as_u64().unwrap_or(0);
+    let total = v["total_taps"].as_u64().unwrap_or(0);
+    match v["status"].as_str().unwrap_or("") {
+        "done" if taps_done == total => RunStatus::Done { taps: total },
+        "failed" => RunStatus::Failed {
+            taps_done,
+            error: v["error"].as_str().unwrap_or("unknown error").to_string(),
+        },
+        s => RunStatus::Partial {
+            taps_done,
+            total,
+            state: s.to_string(),
+        },
+    }
 }
 
 /// The resolved scene of an existing run directory.
@@ -431,6 +487,34 @@ impl Progress {
     }
 }
 
+/// The world a scene starts from — particles placed at random (seeded), not yet settled — and
+/// the RNG after placement. A checkpoint's snapshot restores onto this.
+pub fn build_world<S: Scalar>(scene: &Scene) -> Result<(World<S>, Pcg32), RunError> {
+    let shape = scene
+        .shape::<S>()
+        .map_err(|e| RunError::Input(e.to_string()))?;
+    let config = scene.world_config::<S>();
+    let mut rng = Pcg32::new(scene.preparation.seed, 0);
+    let poses = random_placement(
+        &shape,
+        scene.particles.count as usize,
+        &config.container,
+        &mut rng,
+    );
+    let bodies: Vec<BodyInit<S>> = poses
+        .into_iter()
+        .map(|pose| BodyInit {
+            shape: 0,
+            pose,
+            vel: Default::default(),
+            angvel: S::ZERO,
+        })
+        .collect();
+    let world =
+        World::new(config, vec![shape], &bodies).map_err(|e| RunError::Input(e.to_string()))?;
+    Ok((world, rng))
+}
+
 #[allow(clippy::too_many_lines)]
 fn drive<S: Scalar>(
     scene: &Scene,
@@ -547,7 +631,7 @@ fn drive<S: Scalar>(
                 break;
             }
         }
-        if opts.stop.load(Ordering::Relaxed) {
+        if opts.stop.load(Ordering::Relaxed) || opts.stop_after.is_some_and(|k| taps_done >= k) {
             end = RunEnd::Interrupted;
             break;
         }

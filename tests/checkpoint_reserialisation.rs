@@ -1,0 +1,68 @@
+//! Contract: a checkpoint is a fixed point of save → load → save: the bytes written after
+//! loading a checkpoint and saving it again are identical to the original file, for both
+//! scalars, and the loaded world has the same state hash as the saved one.
+
+use polytap::run::{self, RunOptions};
+use polytap::scene::Scene;
+use polytap::state::checkpoint::{self, WorldSnapshot};
+use polytap::state::state_hash;
+use std::path::Path;
+
+fn scene(scalar: &str) -> Scene {
+    let mut s = Scene::preset("quick").unwrap();
+    s.scalar = scalar.into();
+    s.particles.count = 60;
+    s.protocol.taps_per_level = 2;
+    s.protocol.average_last = 1;
+    s.protocol.checkpoint_every = 2;
+    s.protocol.ramp = None;
+    s.protocol.levels = Some(vec![3.0, 2.0]);
+    s
+}
+
+fn roundtrip(scalar: &str) {
+    let s = scene(scalar);
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("reserialise-{scalar}"));
+    run::start(
+        &s,
+        &dir,
+        &RunOptions {
+            force: true,
+            quiet: true,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let fp = run::fingerprint(&s);
+    let original = std::fs::read(dir.join(run::CHECKPOINT_FILE)).unwrap();
+    let data = checkpoint::decode(&original, &fp).unwrap();
+    assert_eq!(data.taps_done, 4);
+    // Through a live world and back: load into the scene's world, capture again.
+    if scalar == "fixed" {
+        through_world::<polytap::num::Fx>(&s, &data.world);
+    } else {
+        through_world::<f64>(&s, &data.world);
+    }
+    let resaved = checkpoint::encode(&data, &fp);
+    assert_eq!(resaved, original, "save → load → save changed the bytes");
+}
+
+fn through_world<S: polytap::num::Scalar>(s: &Scene, snap: &WorldSnapshot) {
+    let (mut w, _) = run::build_world::<S>(s).unwrap();
+    snap.restore(&mut w).unwrap();
+    let again = WorldSnapshot::capture(&w);
+    assert_eq!(&again, snap);
+    let (mut w2, _) = run::build_world::<S>(s).unwrap();
+    again.restore(&mut w2).unwrap();
+    assert_eq!(state_hash(&w2), state_hash(&w));
+}
+
+#[test]
+fn fixed_point_checkpoints_reserialise_to_identical_bytes() {
+    roundtrip("fixed");
+}
+
+#[test]
+fn f64_checkpoints_reserialise_to_identical_bytes() {
+    roundtrip("f64");
+}
