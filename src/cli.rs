@@ -39,6 +39,48 @@ enum Command {
     },
     /// Replay the golden scenes and compare every tap's state hash (or re-bless them).
     Golden(GoldenArgs),
+    /// Regenerate the paper's figures from scratch: one run per shape (and the N = 14 fine
+    /// runs of Fig. 4), in parallel, then figures and summary. Re-run to resume.
+    Reproduce(ReproduceArgs),
+    /// Draw the paper's figures and the summary from existing run directories.
+    Figures {
+        /// A reproduce output directory, or a directory of run directories.
+        #[arg(long)]
+        from: PathBuf,
+        /// Where to write figures/ and summary.md (default: the --from directory).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Draw a pile: a run directory's last checkpoint, or a checkpoint file.
+    Render {
+        /// A run directory or a checkpoint file.
+        source: PathBuf,
+        /// The picture to write (.svg or .png).
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+#[derive(Args, Debug)]
+struct ReproduceArgs {
+    /// quick (the default: minutes), paper (the full protocol), or tiny (seconds; a test).
+    #[arg(long, default_value = "quick")]
+    preset: String,
+    /// The output directory (default: runs/<preset>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Worker threads (default: the number of cores). Results do not depend on it.
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Shapes to run, e.g. 3,4,5,6,14,disk (default: the preset's).
+    #[arg(long)]
+    shapes: Option<String>,
+    /// Independent N = 14 fine-ΔΓ realizations for Fig. 4 (default 2).
+    #[arg(long, default_value_t = 2)]
+    realizations: u32,
+    /// No progress output.
+    #[arg(long)]
+    quiet: bool,
 }
 
 #[derive(Args, Debug)]
@@ -58,13 +100,13 @@ struct GoldenArgs {
 enum SceneCommand {
     /// Parse and validate a scene file; print a one-line summary.
     Validate { file: PathBuf },
-    /// Print a built-in preset as a complete, commented scene file (paper, quick).
+    /// Print a built-in preset as a complete, commented scene file (paper, quick, tiny).
     Show { preset: String },
 }
 
 #[derive(Args, Debug)]
 struct RunArgs {
-    /// A built-in preset (paper, quick).
+    /// A built-in preset (paper, quick, tiny).
     #[arg(long, conflicts_with_all = ["scene", "resume"])]
     preset: Option<String>,
     /// A scene file (TOML).
@@ -152,6 +194,96 @@ pub fn main() -> i32 {
         Command::Run(args) => run_command(args),
         Command::Scene { command } => scene_command(command),
         Command::Golden(args) => golden_command(args),
+        Command::Reproduce(args) => reproduce_command(args),
+        Command::Figures { from, out } => {
+            let out = out.unwrap_or_else(|| from.clone());
+            match crate::reproduce::write_reports(&from, &out, "polytap figures: summary") {
+                Ok(files) => {
+                    println!(
+                        "wrote {} figure files into {} and the summary into {}",
+                        files.len(),
+                        out.join("figures").display(),
+                        out.display()
+                    );
+                    EXIT_OK
+                }
+                Err(RunError::Input(m)) => fail(EXIT_USAGE, m),
+                Err(RunError::Failed(m)) => fail(EXIT_FAILED, m),
+            }
+        }
+        Command::Render { source, out } => match crate::report::pile::render(&source, &out) {
+            Ok(()) => {
+                println!("wrote {}", out.display());
+                EXIT_OK
+            }
+            Err(RunError::Input(m)) => fail(EXIT_USAGE, m),
+            Err(RunError::Failed(m)) => fail(EXIT_FAILED, m),
+        },
+    }
+}
+
+fn reproduce_command(a: ReproduceArgs) -> i32 {
+    use crate::reproduce::{ReproduceEnd, default_shapes, parse_shapes, reproduce};
+    if let Err(e) = crate::scene::preset_text(&a.preset) {
+        return fail(EXIT_USAGE, e);
+    }
+    let shapes = match a.shapes.as_deref().map(parse_shapes).transpose() {
+        Ok(s) => s.unwrap_or_else(|| default_shapes(&a.preset)),
+        Err(e) => return fail(EXIT_USAGE, e),
+    };
+    if a.jobs == Some(0) {
+        return fail(
+            EXIT_USAGE,
+            "--jobs 0: at least one worker (allowed: 1 or more)",
+        );
+    }
+    let workers = a
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let opts = RunOptions {
+        quiet: a.quiet,
+        stop: install_stop_handler(),
+        ..Default::default()
+    };
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("runs").join(&a.preset));
+    let started = std::time::Instant::now();
+    if !a.quiet {
+        eprintln!(
+            "reproduce --preset {}: {} shapes + {} fine N = 14 runs, {workers} workers, into {}",
+            a.preset,
+            shapes.len(),
+            a.realizations,
+            out.display()
+        );
+    }
+    match reproduce(&a.preset, &shapes, a.realizations, &out, workers, &opts) {
+        Ok(ReproduceEnd::Done { figures }) => {
+            println!(
+                "done in {:.0} s: {} figure files in {}, summary in {}",
+                started.elapsed().as_secs_f64(),
+                figures.len(),
+                out.join("figures").display(),
+                out.join("summary.md").display()
+            );
+            EXIT_OK
+        }
+        Ok(ReproduceEnd::Interrupted) => {
+            eprintln!(
+                "interrupted; every run has a checkpoint — run the same command again to continue"
+            );
+            EXIT_INTERRUPTED
+        }
+        Ok(ReproduceEnd::Failed(errors)) => {
+            for e in &errors {
+                eprintln!("error: {e}");
+            }
+            EXIT_FAILED
+        }
+        Err(RunError::Input(m)) => fail(EXIT_USAGE, m),
+        Err(RunError::Failed(m)) => fail(EXIT_FAILED, m),
     }
 }
 
@@ -293,7 +425,7 @@ fn run_command(a: RunArgs) -> i32 {
             _ => {
                 return fail(
                     EXIT_USAGE,
-                    "give a scene: --preset NAME (paper, quick), --scene FILE, or --resume DIR",
+                    "give a scene: --preset NAME (paper, quick, tiny), --scene FILE, or --resume DIR",
                 );
             }
         };

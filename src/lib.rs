@@ -15,6 +15,8 @@ pub mod golden;
 pub mod measure;
 pub mod num;
 pub mod protocol;
+pub mod report;
+pub mod reproduce;
 pub mod rng;
 pub mod run;
 pub mod scene;

@@ -22,9 +22,10 @@ use core::fmt;
 use serde::{Deserialize, Serialize};
 
 /// The built-in presets, embedded in the binary.
-pub const PRESETS: [(&str, &str); 2] = [
+pub const PRESETS: [(&str, &str); 3] = [
     ("paper", include_str!("../scenes/paper.toml")),
     ("quick", include_str!("../scenes/quick.toml")),
+    ("tiny", include_str!("../scenes/tiny.toml")),
 ];
 
 /// A scene file.

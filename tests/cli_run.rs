@@ -39,7 +39,7 @@ fn tiny_scene(dir: &Path, taps_per_level: u32, levels: &str) -> PathBuf {
                 "average_last = 2".to_string()
             } else if l.starts_with("checkpoint_every =") {
                 "checkpoint_every = 2".to_string()
-            } else if l.starts_with("ramp =") {
+            } else if l.starts_with("levels =") {
                 format!("levels = {levels}")
             } else {
                 l.to_string()
@@ -179,11 +179,11 @@ fn the_quick_preset_runs_with_few_particles() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let taps = std::fs::read_to_string(out.join("taps.csv")).unwrap();
-    assert_eq!(taps.lines().count(), 1 + 144);
+    assert_eq!(taps.lines().count(), 1 + 80);
     let levels = std::fs::read_to_string(out.join("levels.csv")).unwrap();
-    assert_eq!(levels.lines().count(), 1 + 12);
+    assert_eq!(levels.lines().count(), 1 + 8);
     // Not a terminal: plain progress lines on stderr, ending with the last tap.
-    assert!(stderr(&o).contains("tap 144/144"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("tap 80/80"), "{}", stderr(&o));
 }
 
 /// (arguments, scene edit, text the one-line error must contain)

@@ -1,0 +1,198 @@
+//! Reports: the paper's figures (`figures.rs`), the claim-by-claim summary (`summary.rs`) and
+//! pictures of a pile (`pile.rs`), all read from run directories — never from a live world
+//! during a run. Report code: f64 throughout.
+//!
+//! Text in PNGs is drawn with DejaVu Sans, bundled in the binary (`assets/fonts/`, Bitstream
+//! Vera licence), so figures render the same on a machine with no fonts installed.
+#![allow(clippy::float_arithmetic)]
+
+pub mod figures;
+pub mod pile;
+pub mod summary;
+
+use crate::protocol::schedule::Branch;
+use crate::run::{self, LEVELS_FILE, RunError, TapRow};
+use crate::scene::Scene;
+use crate::shape::ShapeKind;
+use std::io::BufRead;
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+static REGISTER: Once = Once::new();
+
+/// Register the bundled font as "sans-serif" (once per process).
+pub fn register_font() {
+    REGISTER.call_once(|| {
+        use plotters::style::FontStyle;
+        for style in [
+            FontStyle::Normal,
+            FontStyle::Bold,
+            FontStyle::Italic,
+            FontStyle::Oblique,
+        ] {
+            assert!(
+                plotters::style::register_font("sans-serif", style, FONT).is_ok(),
+                "the bundled font is valid"
+            );
+        }
+    });
+}
+
+/// One row of a levels.csv.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LevelRow {
+    pub level: usize,
+    pub gamma: f64,
+    pub branch: Branch,
+    pub n: usize,
+    pub mean: f64,
+    pub std: f64,
+    pub sem: f64,
+    pub mean_area: f64,
+    pub std_area: f64,
+    pub sem_area: f64,
+    pub unsettled: u64,
+}
+
+impl LevelRow {
+    fn parse(line: &str) -> Option<LevelRow> {
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() != 11 {
+            return None;
+        }
+        Some(LevelRow {
+            level: f[0].parse().ok()?,
+            gamma: f[1].parse().ok()?,
+            branch: Branch::parse(f[2])?,
+            n: f[3].parse().ok()?,
+            mean: f[4].parse().ok()?,
+            std: f[5].parse().ok()?,
+            sem: f[6].parse().ok()?,
+            mean_area: f[7].parse().ok()?,
+            std_area: f[8].parse().ok()?,
+            sem_area: f[9].parse().ok()?,
+            unsettled: f[10].parse().ok()?,
+        })
+    }
+}
+
+/// What a run contributes to the figures.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Role {
+    /// A sample of one shape on the main schedule (Figs 1, 2, 3, 5).
+    Coarse,
+    /// An N = 14 realization on the fine schedule over [2.8, 4.0] (Fig. 4).
+    Fine(u32),
+}
+
+/// One run directory's data.
+#[derive(Clone, Debug)]
+pub struct RunData {
+    pub name: String,
+    pub dir: PathBuf,
+    pub shape: ShapeKind,
+    pub role: Role,
+    pub levels: Vec<LevelRow>,
+    pub taps: Vec<TapRow>,
+}
+
+impl RunData {
+    /// "triangles", "N = 14", "disks", … as in the paper's captions.
+    pub fn label(&self) -> String {
+        shape_label(self.shape)
+    }
+    /// Levels of one branch, in schedule order, with at least one averaged tap.
+    pub fn branch(&self, b: Branch) -> Vec<&LevelRow> {
+        self.levels
+            .iter()
+            .filter(|l| l.branch == b && l.n > 0)
+            .collect()
+    }
+}
+
+pub fn shape_label(s: ShapeKind) -> String {
+    match s {
+        ShapeKind::Disk => "disks".into(),
+        ShapeKind::Polygon(3) => "triangles".into(),
+        ShapeKind::Polygon(4) => "squares".into(),
+        ShapeKind::Polygon(5) => "pentagons".into(),
+        ShapeKind::Polygon(6) => "hexagons".into(),
+        ShapeKind::Polygon(7) => "heptagons".into(),
+        ShapeKind::Polygon(8) => "octagons".into(),
+        ShapeKind::Polygon(9) => "nonagons".into(),
+        ShapeKind::Polygon(n) => format!("N = {n}"),
+    }
+}
+
+/// Sides for ordering (disks after every polygon).
+pub fn sides_key(s: ShapeKind) -> u32 {
+    match s {
+        ShapeKind::Polygon(n) => n as u32,
+        ShapeKind::Disk => 1000,
+    }
+}
+
+/// Read one run directory (its scene and levels.csv, and taps.csv for per-tap data).
+pub fn load_run(dir: &Path) -> Result<RunData, RunError> {
+    let scene: Scene = run::read_scene(dir)?;
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let role = match name.split("-fine-").nth(1).and_then(|r| r.parse().ok()) {
+        Some(r) => Role::Fine(r),
+        None => Role::Coarse,
+    };
+    let path = dir.join(LEVELS_FILE);
+    let f = std::fs::File::open(&path)
+        .map_err(|e| RunError::Input(format!("cannot read {}: {e}", path.display())))?;
+    let mut levels = Vec::new();
+    for (i, line) in std::io::BufReader::new(f).lines().enumerate() {
+        let line =
+            line.map_err(|e| RunError::Input(format!("cannot read {}: {e}", path.display())))?;
+        if i == 0 || line.is_empty() {
+            continue;
+        }
+        levels.push(LevelRow::parse(&line).ok_or_else(|| {
+            RunError::Input(format!("{}: line {} is malformed", path.display(), i + 1))
+        })?);
+    }
+    let taps = run::read_tap_rows(&dir.join(run::TAPS_FILE))?;
+    Ok(RunData {
+        name,
+        dir: dir.to_path_buf(),
+        shape: scene.shape_kind(),
+        role,
+        levels,
+        taps,
+    })
+}
+
+/// The run directories under `from`: `from/runs/*` if it exists (a `reproduce` output), else
+/// the subdirectories of `from` that hold a run, else `from` itself if it is one. Sorted by
+/// name.
+pub fn load_runs(from: &Path) -> Result<Vec<RunData>, RunError> {
+    let base = if from.join("runs").is_dir() {
+        from.join("runs")
+    } else {
+        from.to_path_buf()
+    };
+    let mut dirs: Vec<PathBuf> = std::fs::read_dir(&base)
+        .map_err(|e| RunError::Input(format!("cannot read {}: {e}", base.display())))?
+        .filter_map(|e| e.ok())
+        .map(|e| e.path())
+        .filter(|p| p.join(run::SCENE_FILE).exists())
+        .collect();
+    if dirs.is_empty() && base.join(run::SCENE_FILE).exists() {
+        dirs.push(base.clone());
+    }
+    dirs.sort();
+    if dirs.is_empty() {
+        return Err(RunError::Input(format!(
+            "no run directories in {} (expected runs/*/scene.toml)",
+            from.display()
+        )));
+    }
+    dirs.iter().map(|d| load_run(d)).collect()
+}
