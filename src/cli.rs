@@ -51,6 +51,8 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// The speed/accuracy table: scalar × time step × iterations, cost and error per cell.
+    Tradeoff(TradeoffArgs),
     /// Draw a pile: a run directory's last checkpoint, or a checkpoint file.
     Render {
         /// A run directory or a checkpoint file.
@@ -59,6 +61,34 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+}
+
+#[derive(Args, Debug)]
+struct TradeoffArgs {
+    /// The particle shape: a number of sides or "disk".
+    #[arg(long, default_value = "5")]
+    shape: String,
+    /// Particles in the pile.
+    #[arg(long, default_value_t = 500)]
+    particles: i64,
+    /// Taps at each Γ (the first is discarded).
+    #[arg(long, default_value_t = 9)]
+    taps: usize,
+    /// The Γ values, comma-separated.
+    #[arg(long, default_value = "2,6")]
+    gammas: String,
+    /// Only these time-step factors, comma-separated (default 0.5,1,2).
+    #[arg(long)]
+    dt: Option<String>,
+    /// Only these iteration pairs, e.g. 8/3,20/20 (default 4/2,8/3,20/20,50/50).
+    #[arg(long)]
+    iterations: Option<String>,
+    /// Where to write tradeoff.{csv,md,json} and pareto.{svg,png}.
+    #[arg(long, default_value = "runs/tradeoff")]
+    out: PathBuf,
+    /// No progress output.
+    #[arg(long)]
+    quiet: bool,
 }
 
 #[derive(Args, Debug)]
@@ -211,6 +241,7 @@ pub fn main() -> i32 {
                 Err(RunError::Failed(m)) => fail(EXIT_FAILED, m),
             }
         }
+        Command::Tradeoff(a) => tradeoff_command(a),
         Command::Render { source, out } => match crate::report::pile::render(&source, &out) {
             Ok(()) => {
                 println!("wrote {}", out.display());
@@ -219,6 +250,88 @@ pub fn main() -> i32 {
             Err(RunError::Input(m)) => fail(EXIT_USAGE, m),
             Err(RunError::Failed(m)) => fail(EXIT_FAILED, m),
         },
+    }
+}
+
+fn parse_list<T: std::str::FromStr>(flag: &str, s: &str, allowed: &str) -> Result<Vec<T>, String> {
+    let v: Result<Vec<T>, _> = s
+        .split(',')
+        .map(str::trim)
+        .filter(|p| !p.is_empty())
+        .map(str::parse)
+        .collect();
+    match v {
+        Ok(v) if !v.is_empty() => Ok(v),
+        _ => Err(format!("{flag} {s:?} is not a list (allowed: {allowed})")),
+    }
+}
+
+fn tradeoff_command(a: TradeoffArgs) -> i32 {
+    use crate::tradeoff::{Options, write};
+    let mut o = Options::default();
+    match ShapeSpec::parse_cli(&a.shape) {
+        Ok(s) => o.shape = s,
+        Err(e) => return fail(EXIT_USAGE, e),
+    }
+    o.particles = a.particles;
+    if a.taps < 2 {
+        return fail(
+            EXIT_USAGE,
+            "--taps: at least 2 (the first tap at each Γ is discarded)",
+        );
+    }
+    o.taps = a.taps;
+    match parse_list::<f64>("--gammas", &a.gammas, "comma-separated Γ values, e.g. 2,6") {
+        Ok(g) => o.gammas = g,
+        Err(e) => return fail(EXIT_USAGE, e),
+    }
+    if let Some(d) = &a.dt {
+        match parse_list::<f64>(
+            "--dt",
+            d,
+            "comma-separated factors of the paper's δt, e.g. 0.5,1,2",
+        ) {
+            Ok(v) if v.iter().all(|x| *x > 0.0 && *x <= 8.0) => o.dt_factors = v,
+            Ok(_) => return fail(EXIT_USAGE, "--dt: factors must be in (0, 8]"),
+            Err(e) => return fail(EXIT_USAGE, e),
+        }
+    }
+    if let Some(it) = &a.iterations {
+        let mut v = Vec::new();
+        for p in it.split(',') {
+            let Some((x, y)) = p.trim().split_once('/') else {
+                return fail(
+                    EXIT_USAGE,
+                    format!(
+                        "--iterations {it:?}: expected velocity/position pairs, e.g. 8/3,20/20"
+                    ),
+                );
+            };
+            match (x.parse::<u32>(), y.parse::<u32>()) {
+                (Ok(x), Ok(y)) if x >= 1 => v.push((x, y)),
+                _ => {
+                    return fail(
+                        EXIT_USAGE,
+                        format!(
+                            "--iterations {it:?}: expected velocity/position pairs of integers (velocity ≥ 1), e.g. 8/3,20/20"
+                        ),
+                    );
+                }
+            }
+        }
+        o.iterations = v;
+    }
+    match write(&o, &a.out, a.quiet) {
+        Ok(cells) => {
+            println!(
+                "{} cells; table in {}",
+                cells.len(),
+                a.out.join("tradeoff.md").display()
+            );
+            EXIT_OK
+        }
+        Err(RunError::Input(m)) => fail(EXIT_USAGE, m),
+        Err(RunError::Failed(m)) => fail(EXIT_FAILED, m),
     }
 }
 

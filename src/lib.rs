@@ -25,4 +25,5 @@ pub mod shape;
 pub mod solver;
 pub mod state;
 pub mod sweep;
+pub mod tradeoff;
 pub mod world;

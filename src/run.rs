@@ -638,11 +638,14 @@ fn drive<S: Scalar>(
         let tap = taps_done + 1;
         let (li, within) = schedule.locate(tap);
         let level = schedule.levels[li];
-        world.tap(S::from_f64(level.gamma.to_f64()));
-        let mut steps = 0u64;
-        let mut interrupted = false;
-        while !world.is_at_rest() && steps < cap {
-            if let Err(e) = world.step() {
+        let outcome = match crate::protocol::tap::tap(
+            &mut world,
+            S::from_f64(level.gamma.to_f64()),
+            cap,
+            Some(&opts.stop),
+        ) {
+            Ok(o) => o,
+            Err(e) => {
                 let msg = format!("tap {tap} (Γ = {}): {e}", format_gamma(level.gamma));
                 let _ = write_run_json(
                     dir,
@@ -658,14 +661,10 @@ fn drive<S: Scalar>(
                 progress.finish();
                 return Err(RunError::Failed(msg));
             }
-            steps += 1;
-            if steps % 256 == 0 && opts.stop.load(Ordering::Relaxed) {
-                interrupted = true;
-                break;
-            }
-        }
+        };
+        let steps = outcome.steps;
         info.steps += steps;
-        if interrupted {
+        if outcome.interrupted {
             // Back to the last tap boundary; the tap in flight is redone on resume.
             boundary
                 .restore(&mut world)
@@ -673,7 +672,7 @@ fn drive<S: Scalar>(
             end = RunEnd::Interrupted;
             break;
         }
-        let settled = world.is_at_rest();
+        let settled = outcome.settled;
         let pf = measure::packing_fraction(&world);
         let hash = tap_hash(&world, tap, &rng);
         let (phi_s, phi) = printed(pf.phi, 10);

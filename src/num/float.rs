@@ -15,6 +15,7 @@ impl Scalar for f64 {
     const PI: Self = core::f64::consts::PI;
     const EPSILON: Self = f64::EPSILON;
     const QUARTER: Self = 0.25;
+    const FRAC_1_SQRT_2: Self = core::f64::consts::FRAC_1_SQRT_2;
     const TAYLOR: [Self; 8] = [
         1.0 / 2.0,
         1.0 / 12.0,

@@ -22,6 +22,7 @@ impl Scalar for Fx {
     const PI: Self = Fx::PI;
     const EPSILON: Self = Fx::DELTA;
     const QUARTER: Self = Fx::from_bits(1 << 30);
+    const FRAC_1_SQRT_2: Self = Fx::FRAC_1_SQRT_2;
     const TAYLOR: [Self; 8] = [
         ratio(1, 2),
         ratio(1, 12),
@@ -133,6 +134,24 @@ mod tests {
         assert_eq!(Fx::from_ratio(-1, 3), -Fx::from_ratio(1, 3));
         assert_eq!(Fx::from_ratio(1, 3).to_bits(), 1431655765); // round(2^32 / 3)
         assert_eq!(Fx::from_ratio(2, 3).to_bits(), 2863311531); // round(2^33 / 3)
+    }
+
+    #[test]
+    fn newton_rsqrt_matches_the_square_root_to_a_few_ulp() {
+        use crate::num::vec2::rsqrt_1_8;
+        for i in 0..=7000 {
+            let q = Fx::ONE + Fx::from_ratio(i, 1000);
+            if q >= Fx::from_int(8) {
+                break;
+            }
+            let y = rsqrt_1_8(q);
+            // y·√q = 1 to a few ulp.
+            let err = (y * y * q - Fx::ONE).abs();
+            assert!(
+                err <= Fx::from_bits(16),
+                "q = {q}: y = {y}, y²q − 1 = {err}"
+            );
+        }
     }
 
     #[test]

@@ -72,6 +72,8 @@ pub trait Scalar:
     const EPSILON: Self;
     /// 1/4.
     const QUARTER: Self;
+    /// 1/√2, correctly rounded.
+    const FRAC_1_SQRT_2: Self;
     /// The Horner factors of the small-angle Taylor series used by [`Rot::integrate`]:
     /// 1/2, 1/12, 1/30, 1/56 (cosine) and 1/6, 1/20, 1/42, 1/72 (sine), each correctly rounded.
     const TAYLOR: [Self; 8];

@@ -63,12 +63,15 @@ impl<S: Scalar> Vec2<S> {
     pub fn length(self) -> S {
         self.length_squared().sqrt()
     }
-    /// The unit vector along `self` and `|self|`, or `None` for the zero vector. The vector is
-    /// first scaled by exact powers of two until its largest component is in [1, 2), so that in
-    /// `Fx` the squared length keeps full relative precision (a vector of length 10⁻³ would
-    /// otherwise square to a number with 10 significant bits) and so does the reciprocal of the
-    /// length (|v| < 2.9, so 1/|v| carries a relative error below 7 × 10⁻¹⁰). Uses `sqrt` and
-    /// one division: per contact, not per iteration.
+    /// The unit vector along `self` and `|self|`, or `None` for the zero vector.
+    ///
+    /// The vector is first scaled by exact powers of two until its largest component is in
+    /// [1, 2), so its squared length `q` is in [1, 8) and keeps full relative precision in `Fx`
+    /// (a vector of length 10⁻³ would otherwise square to a number with 10 significant bits).
+    /// Then `1/√q` comes from Newton's iteration `y ← y (3 − q y²)/2`, which needs neither a
+    /// square root nor a division: a quadratic first guess on each octave of `q` is within 6 %,
+    /// and four iterations take that below 10⁻¹⁶ (under one Q32.32 ulp). The normal is `v·y`
+    /// and the length `q·y`. Per contact, not per iteration.
     pub fn normalize_and_length(self) -> Option<(Self, S)> {
         if self.max_abs() == S::ZERO {
             return None;
@@ -83,8 +86,9 @@ impl<S: Scalar> Vec2<S> {
             v = v.scale(S::HALF);
             to_true *= S::TWO;
         }
-        let l = v.length();
-        Some((v.scale(l.recip()), l * to_true))
+        let q = v.length_squared();
+        let y = rsqrt_1_8(q);
+        Some((v.scale(y), q * y * to_true))
     }
 
     #[inline]
@@ -106,6 +110,29 @@ impl<S: Scalar> Vec2<S> {
             y: self.y.to_f64(),
         }
     }
+}
+
+/// `1/√q` for `q` in [1, 8), with `+ - *` only (see [`Vec2::normalize_and_length`]).
+#[inline]
+pub(crate) fn rsqrt_1_8<S: Scalar>(q: S) -> S {
+    // Octave: q = t · 2^o with t in [1, 2); 1/√q = 1/√t · 2^(-o/2).
+    let four = S::from_int(4);
+    let (t, scale) = if q >= four {
+        (q * S::QUARTER, S::HALF)
+    } else if q >= S::TWO {
+        (q * S::HALF, S::FRAC_1_SQRT_2)
+    } else {
+        (q, S::ONE)
+    };
+    // 1/√t ≈ 1.5 − 0.625 t + 0.125 t² on [1, 2] (exact at t = 1, within 6 % at t = 2).
+    let y0 = S::from_int(3) * S::HALF
+        - t * (S::from_int(5) * S::QUARTER * S::HALF - t * S::QUARTER * S::HALF);
+    let mut y = y0 * scale;
+    let half_q = q * S::HALF;
+    for _ in 0..4 {
+        y = y * (S::from_int(3) * S::HALF - half_q * y * y);
+    }
+    y
 }
 
 impl<S: Scalar> Add for Vec2<S> {

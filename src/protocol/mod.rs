@@ -4,3 +4,4 @@
 
 pub mod deposition;
 pub mod schedule;
+pub mod tap;

@@ -1,0 +1,155 @@
+//! Criterion benches of the engine, on the scenes the tests use (`polytap::scenes`):
+//! collide per shape pair, one world step of a settled 500-particle pile (N = 3, 6, 14, 20 and
+//! disks, in `Fx` and f64), and one complete tap at Γ = 2 and Γ = 10.
+//!
+//! `cargo bench --bench engine`; results and how to read them: docs/performance.md.
+
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use polytap::collide::{self, HalfPlane, Pose};
+use polytap::num::{Fx, Rot, Scalar, Vec2};
+use polytap::rng::Pcg32;
+use polytap::scenes::{paper_column, paper_shape, settle};
+use polytap::shape::{Shape, ShapeKind};
+use polytap::world::World;
+use std::hint::black_box;
+
+/// 64 touching configurations of two shapes: B placed at random directions around A at a
+/// distance of 0.9–1.0 of the sum of their bounding radii, random orientations.
+fn touching(a: &Shape<Fx>, b: &Shape<Fx>) -> Vec<(Pose<Fx>, Pose<Fx>)> {
+    let mut rng = Pcg32::new(7, 1);
+    (0..64)
+        .map(|_| {
+            let dir = Rot::<Fx>::from_turn_bits(rng.next_u64()).x_axis();
+            let d = (a.bounding_radius() + b.bounding_radius())
+                * rng.uniform(Fx::from_num(0.9), Fx::ONE);
+            let xa = Pose::new(
+                Vec2::new(Fx::from_num(10), Fx::from_num(10)),
+                Rot::from_turn_bits(rng.next_u64()),
+            );
+            let xb = Pose::new(xa.p + dir.scale(d), Rot::from_turn_bits(rng.next_u64()));
+            (xa, xb)
+        })
+        .collect()
+}
+
+fn collide_pairs(c: &mut Criterion) {
+    let mut g = c.benchmark_group("collide");
+    let margin = Fx::from_num(0.01);
+    let shape = |k| paper_shape::<Fx>(k).unwrap();
+    let mut pairs: Vec<(String, Shape<Fx>, Shape<Fx>)> = [3u8, 6, 14, 20]
+        .iter()
+        .map(|&n| {
+            (
+                format!("{n}-gon/{n}-gon"),
+                shape(ShapeKind::Polygon(n)),
+                shape(ShapeKind::Polygon(n)),
+            )
+        })
+        .collect();
+    pairs.push((
+        "6-gon/disk".into(),
+        shape(ShapeKind::Polygon(6)),
+        shape(ShapeKind::Disk),
+    ));
+    pairs.push((
+        "disk/disk".into(),
+        shape(ShapeKind::Disk),
+        shape(ShapeKind::Disk),
+    ));
+    for (name, a, b) in &pairs {
+        let cases = touching(a, b);
+        g.bench_function(BenchmarkId::from_parameter(name), |bench| {
+            let mut i = 0;
+            bench.iter(|| {
+                let (xa, xb) = &cases[i & 63];
+                i += 1;
+                black_box(collide::collide(a, xa, b, xb, margin))
+            })
+        });
+    }
+    for (name, k) in [
+        ("6-gon/wall", ShapeKind::Polygon(6)),
+        ("disk/wall", ShapeKind::Disk),
+    ] {
+        let s = shape(k);
+        let floor = HalfPlane {
+            point: Vec2::ZERO,
+            normal: Vec2::new(Fx::ZERO, Fx::ONE),
+            skin: Fx::from_num(0.01),
+        };
+        let mut rng = Pcg32::new(3, 3);
+        let poses: Vec<Pose<Fx>> = (0..64)
+            .map(|_| {
+                Pose::new(
+                    Vec2::new(
+                        Fx::from_num(5),
+                        rng.uniform(Fx::from_num(0.8), Fx::from_num(1.02)),
+                    ),
+                    Rot::from_turn_bits(rng.next_u64()),
+                )
+            })
+            .collect();
+        g.bench_function(BenchmarkId::from_parameter(name), |bench| {
+            let mut i = 0;
+            bench.iter(|| {
+                i += 1;
+                black_box(collide::wall::collide(&s, &poses[i & 63], &floor, margin))
+            })
+        });
+    }
+    g.finish();
+}
+
+fn settled<S: Scalar>(k: ShapeKind) -> World<S> {
+    let mut w = paper_column::<S>(k, 500, 1, S::from_int(15));
+    settle(&mut w, 30_000).unwrap().expect("the pile settles");
+    w
+}
+
+const SHAPES: [(ShapeKind, &str); 5] = [
+    (ShapeKind::Polygon(3), "n03"),
+    (ShapeKind::Polygon(6), "n06"),
+    (ShapeKind::Polygon(14), "n14"),
+    (ShapeKind::Polygon(20), "n20"),
+    (ShapeKind::Disk, "disk"),
+];
+
+fn world_step(c: &mut Criterion) {
+    let mut g = c.benchmark_group("step_settled_500");
+    g.sample_size(30);
+    for (k, name) in SHAPES {
+        let mut w = settled::<Fx>(k);
+        g.bench_function(BenchmarkId::new("fixed", name), |b| {
+            b.iter(|| w.step().unwrap())
+        });
+        let mut w = settled::<f64>(k);
+        g.bench_function(BenchmarkId::new("f64", name), |b| {
+            b.iter(|| w.step().unwrap())
+        });
+    }
+    g.finish();
+}
+
+fn one_tap(c: &mut Criterion) {
+    let mut g = c.benchmark_group("tap_500_pentagons");
+    g.sample_size(10);
+    let w0 = settled::<Fx>(ShapeKind::Polygon(5));
+    for gamma in [2, 10] {
+        g.bench_function(BenchmarkId::new("fixed", format!("gamma{gamma}")), |b| {
+            b.iter_batched(
+                || w0.clone(),
+                |mut w| {
+                    let out =
+                        polytap::protocol::tap::tap(&mut w, Fx::from_int(gamma), 20_000, None)
+                            .unwrap();
+                    black_box(out)
+                },
+                criterion::BatchSize::LargeInput,
+            )
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, collide_pairs, world_step, one_tap);
+criterion_main!(benches);
