@@ -53,6 +53,16 @@ enum Command {
     },
     /// The speed/accuracy table: scalar × time step × iterations, cost and error per cell.
     Tradeoff(TradeoffArgs),
+    /// Write (and with --submit, submit) a Slurm job array for the reproduce sweep.
+    Slurm(SlurmArgs),
+    /// Status of every run of a sweep; when all are done, merge into figures and summary.
+    Collect {
+        /// The sweep directory.
+        dir: PathBuf,
+        /// Resubmit unfinished tasks to Slurm (used by the sweep's own collect job).
+        #[arg(long)]
+        resubmit: bool,
+    },
     /// Draw a pile: a run directory's last checkpoint, or a checkpoint file.
     Render {
         /// A run directory or a checkpoint file.
@@ -86,6 +96,9 @@ struct TradeoffArgs {
     /// Where to write tradeoff.{csv,md,json} and pareto.{svg,png}.
     #[arg(long, default_value = "runs/tradeoff")]
     out: PathBuf,
+    /// Redraw the table and the plot from DIR/tradeoff.json instead of measuring.
+    #[arg(long)]
+    replot: bool,
     /// No progress output.
     #[arg(long)]
     quiet: bool,
@@ -108,9 +121,53 @@ struct ReproduceArgs {
     /// Independent N = 14 fine-ΔΓ realizations for Fig. 4 (default 2).
     #[arg(long, default_value_t = 2)]
     realizations: u32,
+    /// Override the number of particles of every run.
+    #[arg(long)]
+    particles: Option<i64>,
     /// No progress output.
     #[arg(long)]
     quiet: bool,
+}
+
+#[derive(Args, Debug)]
+struct SlurmArgs {
+    /// paper (the default), quick or tiny.
+    #[arg(long, default_value = "paper")]
+    preset: String,
+    /// The sweep directory (runs, scripts, logs, figures).
+    #[arg(long)]
+    out: PathBuf,
+    /// Slurm partition.
+    #[arg(long)]
+    partition: Option<String>,
+    /// Slurm account.
+    #[arg(long)]
+    account: Option<String>,
+    /// Wall time per task, as Slurm takes it (HH:MM:SS, D-HH:MM:SS, minutes).
+    #[arg(long, default_value = "04:00:00")]
+    time: String,
+    /// CPUs per task (a run is single-threaded).
+    #[arg(long, default_value_t = 1)]
+    cpus_per_task: u32,
+    /// Where each task stops itself with a checkpoint (default: --time minus 10 %, at least
+    /// a minute less).
+    #[arg(long)]
+    max_wall: Option<String>,
+    /// Shapes to run (default: the preset's).
+    #[arg(long)]
+    shapes: Option<String>,
+    /// Independent N = 14 fine-ΔΓ realizations for Fig. 4.
+    #[arg(long, default_value_t = 2)]
+    realizations: u32,
+    /// Override the number of particles of every run.
+    #[arg(long)]
+    particles: Option<i64>,
+    /// The polytap binary the tasks run (default: this one).
+    #[arg(long)]
+    binary: Option<PathBuf>,
+    /// Submit with sbatch and print the job ids (otherwise print how to submit).
+    #[arg(long)]
+    submit: bool,
 }
 
 #[derive(Args, Debug)]
@@ -242,6 +299,25 @@ pub fn main() -> i32 {
             }
         }
         Command::Tradeoff(a) => tradeoff_command(a),
+        Command::Slurm(a) => slurm_command(a),
+        Command::Collect { dir, resubmit } => match crate::slurm::collect(&dir, resubmit) {
+            Ok(crate::slurm::Collected::Merged { .. }) => EXIT_OK,
+            Ok(crate::slurm::Collected::Unfinished { tasks }) => {
+                if !resubmit {
+                    eprintln!(
+                        "{} runs are not finished; resubmit them with sbatch, or wait",
+                        tasks.len()
+                    );
+                }
+                if resubmit { EXIT_OK } else { EXIT_INTERRUPTED }
+            }
+            Ok(crate::slurm::Collected::Failed) => fail(
+                EXIT_FAILED,
+                "some runs failed (see above); their run.json holds the error",
+            ),
+            Err(RunError::Input(m)) => fail(EXIT_USAGE, m),
+            Err(RunError::Failed(m)) => fail(EXIT_FAILED, m),
+        },
         Command::Render { source, out } => match crate::report::pile::render(&source, &out) {
             Ok(()) => {
                 println!("wrote {}", out.display());
@@ -267,7 +343,17 @@ fn parse_list<T: std::str::FromStr>(flag: &str, s: &str, allowed: &str) -> Resul
 }
 
 fn tradeoff_command(a: TradeoffArgs) -> i32 {
-    use crate::tradeoff::{Options, write};
+    use crate::tradeoff::{Options, replot, write};
+    if a.replot {
+        return match replot(&a.out) {
+            Ok(n) => {
+                println!("redrew {n} cells in {}", a.out.display());
+                EXIT_OK
+            }
+            Err(RunError::Input(m)) => fail(EXIT_USAGE, m),
+            Err(RunError::Failed(m)) => fail(EXIT_FAILED, m),
+        };
+    }
     let mut o = Options::default();
     match ShapeSpec::parse_cli(&a.shape) {
         Ok(s) => o.shape = s,
@@ -335,6 +421,97 @@ fn tradeoff_command(a: TradeoffArgs) -> i32 {
     }
 }
 
+fn slurm_command(a: SlurmArgs) -> i32 {
+    use crate::slurm::{SlurmOptions, parse_slurm_time, submit, write_sweep};
+    if let Err(e) = crate::scene::preset_text(&a.preset) {
+        return fail(EXIT_USAGE, e);
+    }
+    let shapes = match a
+        .shapes
+        .as_deref()
+        .map(crate::reproduce::parse_shapes)
+        .transpose()
+    {
+        Ok(s) => s.unwrap_or_else(|| crate::reproduce::default_shapes(&a.preset)),
+        Err(e) => return fail(EXIT_USAGE, e),
+    };
+    let time = match parse_slurm_time(&a.time) {
+        Ok(t) => t,
+        Err(e) => return fail(EXIT_USAGE, e),
+    };
+    let max_wall = match a.max_wall.as_deref().map(parse_duration).transpose() {
+        Ok(d) => d,
+        Err(e) => return fail(EXIT_USAGE, e),
+    };
+    if max_wall.is_some_and(|m| m > time) {
+        return fail(
+            EXIT_USAGE,
+            "--max-wall is longer than --time: a task would be killed before it checkpoints",
+        );
+    }
+    if a.cpus_per_task == 0 {
+        return fail(EXIT_USAGE, "--cpus-per-task 0 (allowed: 1 or more)");
+    }
+    let binary = match a
+        .binary
+        .clone()
+        .map(Ok)
+        .unwrap_or_else(std::env::current_exe)
+    {
+        Ok(b) => b,
+        Err(e) => {
+            return fail(
+                EXIT_FAILED,
+                format!("cannot find the polytap binary: {e}; pass --binary"),
+            );
+        }
+    };
+    let o = SlurmOptions {
+        preset: a.preset.clone(),
+        shapes,
+        realizations: a.realizations,
+        particles: a.particles,
+        partition: a.partition.clone(),
+        account: a.account.clone(),
+        time,
+        max_wall,
+        cpus_per_task: a.cpus_per_task,
+        binary,
+    };
+    let n = match write_sweep(&o, &a.out) {
+        Ok(n) => n,
+        Err(e) => return fail(EXIT_USAGE, e),
+    };
+    let sl = a.out.join("slurm");
+    println!("wrote a {n}-task array in {}", sl.display());
+    if a.submit {
+        match submit(&a.out, None) {
+            Ok((array, collect)) => {
+                println!(
+                    "submitted array job {array} ({n} tasks) and collect job {collect} (afterok:{array})"
+                );
+                EXIT_OK
+            }
+            Err(e) => fail(EXIT_FAILED, e),
+        }
+    } else {
+        println!("submit with:");
+        println!(
+            "  jid=$(sbatch --parsable {})",
+            sl.join("sweep.sbatch").display()
+        );
+        println!(
+            "  sbatch --dependency=afterok:$jid {}",
+            sl.join("collect.sbatch").display()
+        );
+        println!(
+            "or rerun with --submit; check progress with: polytap collect {}",
+            a.out.display()
+        );
+        EXIT_OK
+    }
+}
+
 fn reproduce_command(a: ReproduceArgs) -> i32 {
     use crate::reproduce::{ReproduceEnd, default_shapes, parse_shapes, reproduce};
     if let Err(e) = crate::scene::preset_text(&a.preset) {
@@ -372,7 +549,15 @@ fn reproduce_command(a: ReproduceArgs) -> i32 {
             out.display()
         );
     }
-    match reproduce(&a.preset, &shapes, a.realizations, &out, workers, &opts) {
+    match reproduce(
+        &a.preset,
+        &shapes,
+        a.realizations,
+        a.particles,
+        &out,
+        workers,
+        &opts,
+    ) {
         Ok(ReproduceEnd::Done { figures }) => {
             println!(
                 "done in {:.0} s: {} figure files in {}, summary in {}",

@@ -22,6 +22,7 @@ pub mod run;
 pub mod scene;
 pub mod scenes;
 pub mod shape;
+pub mod slurm;
 pub mod solver;
 pub mod state;
 pub mod sweep;

@@ -168,7 +168,8 @@ pub fn plan(
     Ok(jobs)
 }
 
-fn write_plan(preset: &str, jobs: &[Job], out: &Path) -> Result<(), String> {
+/// Write `sweep.json`: the plan's preset and runs.
+pub fn write_plan_file(preset: &str, jobs: &[Job], out: &Path) -> Result<(), String> {
     let file = PlanFile {
         preset: preset.into(),
         runs: jobs
@@ -206,12 +207,21 @@ pub fn reproduce(
     preset: &str,
     shapes: &[ShapeSpec],
     realizations: u32,
+    particles: Option<i64>,
     out: &Path,
     workers: usize,
     opts: &RunOptions,
 ) -> Result<ReproduceEnd, RunError> {
-    let jobs = plan(preset, shapes, realizations, out).map_err(RunError::Input)?;
-    write_plan(preset, &jobs, out).map_err(RunError::Failed)?;
+    let mut jobs = plan(preset, shapes, realizations, out).map_err(RunError::Input)?;
+    if let Some(n) = particles {
+        for j in &mut jobs {
+            j.scene.particles.count = n;
+            j.scene
+                .validate()
+                .map_err(|e| RunError::Input(format!("--particles {n}: {e}")))?;
+        }
+    }
+    write_plan_file(preset, &jobs, out).map_err(RunError::Failed)?;
     let outcomes = sweep::run_jobs(&jobs, workers, opts);
     let mut failures = Vec::new();
     let mut interrupted = false;

@@ -21,7 +21,7 @@ use crate::protocol::tap::tap;
 use crate::run::{self, RunError};
 use crate::scene::{Scene, ShapeSpec};
 use crate::scenes::settle;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
@@ -55,7 +55,7 @@ impl Default for Options {
 }
 
 /// One cell of the table.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct CellResult {
     pub scalar: String,
     pub dt_factor: f64,
@@ -367,13 +367,14 @@ pub fn plot(cells: &[CellResult], stem: &Path) -> Result<(), String> {
                     "δt×{} {}/{}",
                     c.dt_factor, c.velocity_iterations, c.position_iterations
                 );
-                chart
-                    .draw_series(std::iter::once(Text::new(
+                // Offset in pixels so the label does not start under its marker.
+                let at = EmptyElement::at((c.ms_per_tap, c.phi_error_sem))
+                    + Text::new(
                         label,
-                        (c.ms_per_tap, c.phi_error_sem),
-                        ("sans-serif", 13).into_font().color(&colour),
-                    )))
-                    .map_err(e)?;
+                        (9, -6),
+                        ("sans-serif", 14).into_font().color(&colour),
+                    );
+                chart.draw_series(std::iter::once(at)).map_err(e)?;
             }
         }
         chart
@@ -406,6 +407,24 @@ pub fn plot(cells: &[CellResult], stem: &Path) -> Result<(), String> {
     draw(&root, cells)?;
     root.present().map_err(|e| e.to_string())?;
     Ok(())
+}
+
+/// Redraw tradeoff.md, tradeoff.csv and the Pareto plot from an existing tradeoff.json.
+pub fn replot(dir: &Path) -> Result<usize, RunError> {
+    let p = dir.join("tradeoff.json");
+    let text = std::fs::read_to_string(&p)
+        .map_err(|e| RunError::Input(format!("cannot read {}: {e}", p.display())))?;
+    let cells: Vec<CellResult> = serde_json::from_str(&text)
+        .map_err(|e| RunError::Input(format!("{}: {e}", p.display())))?;
+    let o = Options::default();
+    let w = |name: &str, text: String| {
+        std::fs::write(dir.join(name), text)
+            .map_err(|e| RunError::Failed(format!("cannot write {name}: {e}")))
+    };
+    w("tradeoff.csv", to_csv(&cells))?;
+    w("tradeoff.md", to_markdown(&cells, &o))?;
+    plot(&cells, &dir.join("pareto")).map_err(RunError::Failed)?;
+    Ok(cells.len())
 }
 
 /// Run the grid and write tradeoff.csv, tradeoff.md, tradeoff.json and the Pareto plot.
