@@ -67,17 +67,30 @@ fn tapped_box_lands_after_two_gamma_over_g_and_stops_dead() {
             "particles rose {}",
             highest_particle - top_before
         );
-        // And fall back: after settling, every particle is inside the box near where the pile was.
+        // And fall back: after settling, every particle is inside the box and the pile's mean
+        // centre height is back near where it was. (The highest single particle is not a
+        // measure of this: after Γ = 7.5 one hexagon rests on another against the left wall,
+        // 3.4 above the previous top, while the mean height moved by 0.16.)
         settle(&mut w, 40_000);
         assert_eq!(w.container().y, Fx::ZERO);
-        let top_after = w
-            .positions()
-            .iter()
-            .map(|p| p.y.to_f64())
-            .fold(f64::MIN, f64::max);
+        let width = w.container().spec.width.to_f64();
+        for p in w.positions() {
+            let (x, y) = (p.x.to_f64(), p.y.to_f64());
+            assert!(
+                x > 0.0 && x < width && y > 0.0,
+                "particle at ({x}, {y}) outside the box"
+            );
+        }
+        let mean = |ys: &mut dyn Iterator<Item = f64>| {
+            let (sum, n) = ys.fold((0.0, 0usize), |(s, n), y| (s + y, n + 1));
+            sum / n as f64
+        };
+        let mean_before = mean(&mut y_before.iter().copied());
+        let mean_after = mean(&mut w.positions().iter().map(|p| p.y.to_f64()));
+        println!("mean centre height {mean_before:.4} -> {mean_after:.4}");
         assert!(
-            (top_after - top_before).abs() < 3.0,
-            "pile top moved from {top_before} to {top_after}"
+            (mean_after - mean_before).abs() < 0.5,
+            "pile's mean height moved from {mean_before} to {mean_after}"
         );
     }
 }
