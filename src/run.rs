@@ -526,28 +526,7 @@ fn drive<S: Scalar>(
     let fp = fingerprint(scene);
     let schedule = scene.schedule();
     let total = schedule.total_taps();
-    let shape = scene
-        .shape::<S>()
-        .map_err(|e| RunError::Input(e.to_string()))?;
-    let config = scene.world_config::<S>();
-    let mut rng = Pcg32::new(scene.preparation.seed, 0);
-    let poses = random_placement(
-        &shape,
-        scene.particles.count as usize,
-        &config.container,
-        &mut rng,
-    );
-    let bodies: Vec<BodyInit<S>> = poses
-        .into_iter()
-        .map(|pose| BodyInit {
-            shape: 0,
-            pose,
-            vel: Default::default(),
-            angvel: S::ZERO,
-        })
-        .collect();
-    let mut world =
-        World::new(config, vec![shape], &bodies).map_err(|e| RunError::Input(e.to_string()))?;
+    let (mut world, mut rng) = build_world::<S>(scene)?;
 
     let mut info = RunInfoState::default();
     let mut progress = Progress::new(opts, total, ckpt.as_ref().map_or(0, |c| c.taps_done));

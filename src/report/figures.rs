@@ -412,6 +412,19 @@ fn draw_fig2<DB: DrawingBackend>(
     Ok(())
 }
 
+/// Splits a 50-pixel title bar off the top of `root`, writes `text` in it and
+/// returns the area below.
+fn titled<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    text: &str,
+) -> Result<DrawingArea<DB, Shift>, String> {
+    let (title, body) = root.split_vertically(50);
+    title
+        .draw(&Text::new(text, (20, 12), ("sans-serif", 24).into_font()))
+        .map_err(err)?;
+    Ok(body)
+}
+
 fn grid(n: usize) -> (usize, usize) {
     match n {
         0 | 1 => (1, 1),
@@ -429,14 +442,10 @@ fn draw_fig3<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[&RunData
     if polys.is_empty() {
         return nothing(root, "Fig. 3 needs runs of N = 9…20");
     }
-    let (title, body) = root.split_vertically(50);
-    title
-        .draw(&Text::new(
-            "Fig. 3 — φ(Γ) for N = 9…20: Γ decreasing (red), increasing (blue); disks (brown) in the last panel",
-            (20, 12),
-            ("sans-serif", 24).into_font(),
-        ))
-        .map_err(err)?;
+    let body = titled(
+        root,
+        "Fig. 3 — φ(Γ) for N = 9…20: Γ decreasing (red), increasing (blue); disks (brown) in the last panel",
+    )?;
     let Some(((g0, g1), (p0, p1))) = ranges(runs.iter().flat_map(|r| r.levels.iter())) else {
         return nothing(&body, "no averaged levels");
     };
@@ -493,14 +502,10 @@ fn draw_fig4<'a, DB: DrawingBackend>(
     let Some(((g0, g1), (p0, p1))) = ranges(all.into_iter()) else {
         return nothing(root, "no averaged levels in the window");
     };
-    let (title, body) = root.split_vertically(50);
-    title
-        .draw(&Text::new(
-            "Fig. 4 — N = 14, fine ΔΓ: realizations in colour, the coarse schedule in black",
-            (20, 12),
-            ("sans-serif", 24).into_font(),
-        ))
-        .map_err(err)?;
+    let body = titled(
+        root,
+        "Fig. 4 — N = 14, fine ΔΓ: realizations in colour, the coarse schedule in black",
+    )?;
     let (left, right) = body.split_horizontally(body.dim_in_pixel().0 / 2);
     let colours = [
         RGBColor(220, 0, 0),
@@ -563,14 +568,10 @@ fn draw_fig5<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[&RunData
     if runs.is_empty() {
         return nothing(root, "Fig. 5 needs levels with at least two averaged taps");
     }
-    let (title, body) = root.split_vertically(50);
-    title
-        .draw(&Text::new(
-            "Fig. 5 — Δφ (standard deviation) vs φ; red: running average; arrows: increasing Γ",
-            (20, 12),
-            ("sans-serif", 24).into_font(),
-        ))
-        .map_err(err)?;
+    let body = titled(
+        root,
+        "Fig. 5 — Δφ (standard deviation) vs φ; red: running average; arrows: increasing Γ",
+    )?;
     let panels = body.split_evenly(grid(runs.len()));
     for (area, r) in panels.iter().zip(&runs) {
         let pts: Vec<&LevelRow> = r.levels.iter().filter(|l| l.n > 1).collect();
