@@ -179,11 +179,11 @@ fn the_quick_preset_runs_with_few_particles() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let taps = std::fs::read_to_string(out.join("taps.csv")).unwrap();
-    assert_eq!(taps.lines().count(), 1 + 80);
+    assert_eq!(taps.lines().count(), 1 + 108);
     let levels = std::fs::read_to_string(out.join("levels.csv")).unwrap();
-    assert_eq!(levels.lines().count(), 1 + 8);
+    assert_eq!(levels.lines().count(), 1 + 9);
     // Not a terminal: plain progress lines on stderr, ending with the last tap.
-    assert!(stderr(&o).contains("tap 80/80"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("tap 108/108"), "{}", stderr(&o));
 }
 
 /// (arguments, scene edit, text the one-line error must contain)

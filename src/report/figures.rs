@@ -451,8 +451,13 @@ fn draw_fig3<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[&RunData
     };
     let panels = body.split_evenly(grid(polys.len()));
     for (i, (area, r)) in panels.iter().zip(&polys).enumerate() {
+        let last = i + 1 == polys.len();
+        let caption = match (last, disk) {
+            (true, Some(_)) => format!("{} and disks (brown)", r.label()),
+            _ => r.label(),
+        };
         let mut chart = ChartBuilder::on(area)
-            .caption(r.label(), ("sans-serif", 20))
+            .caption(caption, ("sans-serif", 20))
             .margin(8)
             .x_label_area_size(40)
             .y_label_area_size(60)
@@ -467,7 +472,7 @@ fn draw_fig3<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[&RunData
             .map_err(err)?;
         draw_curve(&mut chart, &r.branch(Branch::Down), DOWN, true, None)?;
         draw_curve(&mut chart, &r.branch(Branch::Up), UP, false, None)?;
-        if i + 1 == polys.len() {
+        if last {
             if let Some(d) = disk {
                 draw_curve(&mut chart, &d.branch(Branch::Down), BROWN, true, None)?;
                 draw_curve(&mut chart, &d.branch(Branch::Up), BROWN, false, None)?;
@@ -502,6 +507,12 @@ fn draw_fig4<'a, DB: DrawingBackend>(
     let Some(((g0, g1), (p0, p1))) = ranges(all.into_iter()) else {
         return nothing(root, "no averaged levels in the window");
     };
+    // Headroom above the data for the legend, so it never hides a point.
+    let p1 = p1 + (p1 - p0) * 0.3;
+    // Room right of the last level: plotters accumulates its tick step in floats and drops
+    // the tick at the range's last multiple of the step (Γ = 4.0 here) by one rounding, so
+    // the axis must extend past the next one.
+    let g1 = g1 + 0.15;
     let body = titled(
         root,
         "Fig. 4 — N = 14, fine ΔΓ: realizations in colour, the coarse schedule in black",
@@ -526,8 +537,8 @@ fn draw_fig4<'a, DB: DrawingBackend>(
             .map_err(err)?;
         chart
             .configure_mesh()
-            .x_desc("Γ")
-            .y_desc("φ")
+            .x_desc(X_LABEL)
+            .y_desc("φ  (packing fraction)")
             .label_style(("sans-serif", 17))
             .draw()
             .map_err(err)?;
@@ -547,10 +558,14 @@ fn draw_fig4<'a, DB: DrawingBackend>(
         }
         if let Some(c) = coarse {
             let rows: Vec<&LevelRow> = c.branch(branch).into_iter().filter(window).collect();
-            draw_curve(&mut chart, &rows, BLACK, false, Some("coarse ΔΓ".into()))?;
+            // No legend entry for a branch the coarse run does not have (quick: down only).
+            if !rows.is_empty() {
+                draw_curve(&mut chart, &rows, BLACK, false, Some("coarse ΔΓ".into()))?;
+            }
         }
         chart
             .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .label_font(("sans-serif", 17))
