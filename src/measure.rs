@@ -269,13 +269,18 @@ fn asin_series(x: f64) -> f64 {
 }
 
 /// Statistics of a sample: size, mean, sample standard deviation (n − 1), standard error of
-/// the mean (std / √n).
+/// the mean (std / √n), and the same error corrected for correlation between successive taps.
 #[derive(Copy, Clone, Debug, Default, PartialEq)]
 pub struct Stats {
     pub n: usize,
     pub mean: f64,
     pub std: f64,
+    /// std / √n: right only for independent taps.
     pub sem: f64,
+    /// Integrated autocorrelation time of the series, in taps (≥ 1/2; 1/2 = uncorrelated).
+    pub tau: f64,
+    /// std · √(2τ / n): the standard error of the mean of a correlated series (≥ `sem`).
+    pub sem_corr: f64,
 }
 
 pub fn stats(xs: &[f64]) -> Stats {
@@ -290,16 +295,71 @@ pub fn stats(xs: &[f64]) -> Stats {
             mean,
             std: 0.0,
             sem: 0.0,
+            tau: 0.5,
+            sem_corr: 0.0,
         };
     }
     let var = xs.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1) as f64;
     let std = var.sqrt();
+    let tau = autocorrelation_time(xs);
     Stats {
         n,
         mean,
         std,
         sem: std / (n as f64).sqrt(),
+        tau,
+        sem_corr: std * (2.0 * tau / n as f64).sqrt(),
     }
+}
+
+/// The integrated autocorrelation time τ = 1/2 + Σ_{t≥1} ρ(t) of a series, in steps of the
+/// series, by Geyer's initial positive sequence estimator; at least 1/2.
+///
+/// Taps at low Γ change the pile little, so successive φ are correlated and std/√n
+/// underestimates the error of their mean; the variance of the mean is 2τ σ²/n instead.
+///
+/// ```text
+/// ρ(t) = C(t)/C(0),  C(t) = (1/n) Σ_{i<n−t} (x_i − x̄)(x_{i+t} − x̄)
+/// Γ_k = ρ(2k) + ρ(2k+1),  k = 0, 1, …  while Γ_k > 0 (and 2k+1 < n)
+/// τ = −1/2 + Σ Γ_k
+/// ```
+///
+/// (C. J. Geyer, "Practical Markov chain Monte Carlo", Statistical Science 7 (1992) 473, §3.3;
+/// the same estimator Stan uses for its effective sample size.) Summing only while the pair
+/// sums stay positive cuts the noisy tail of ρ; with a handful of taps (the quick preset's 8)
+/// τ is itself uncertain, with the paper's 150 it is a fair estimate.
+pub fn autocorrelation_time(xs: &[f64]) -> f64 {
+    let n = xs.len();
+    if n < 3 {
+        return 0.5;
+    }
+    let mean = xs.iter().sum::<f64>() / n as f64;
+    let d: Vec<f64> = xs.iter().map(|x| x - mean).collect();
+    let c = |t: usize| {
+        d[..n - t]
+            .iter()
+            .zip(&d[t..])
+            .map(|(a, b)| a * b)
+            .sum::<f64>()
+    };
+    let c0 = c(0);
+    // Constant to 12 digits (a pile that did not change): nothing to correlate, only the
+    // rounding of the mean.
+    let scale = xs.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    if c0 <= n as f64 * (1e-12 * scale).powi(2) {
+        return 0.5;
+    }
+    let mut tau = -0.5;
+    let mut k = 0;
+    while 2 * k + 1 < n {
+        let pair = (c(2 * k) + c(2 * k + 1)) / c0;
+        if pair <= 0.0 {
+            break;
+        }
+        tau += pair;
+        k += 1;
+    }
+    tau.max(0.5)
 }
 
 #[cfg(test)]
@@ -325,6 +385,49 @@ mod tests {
         assert!((disk_area_below(0.0, r, 5.0) - core::f64::consts::PI * r * r).abs() < 1e-14);
         assert!((disk_area_below(0.0, r, 0.0) - 0.5 * core::f64::consts::PI * r * r).abs() < 1e-14);
         assert_eq!(disk_area_below(0.0, r, -2.0), 0.0);
+    }
+
+    /// A seeded AR(1) series x_{i+1} = a x_i + noise (noise: sum of 12 uniforms − 6).
+    fn ar1(a: f64, n: usize) -> Vec<f64> {
+        let mut rng = crate::rng::Pcg32::new(7, 1);
+        let mut x = 0.0;
+        (0..n)
+            .map(|_| {
+                let e: f64 = (0..12).map(|_| rng.next_u32() as f64 / 4294967296.0).sum();
+                x = a * x + (e - 6.0);
+                x
+            })
+            .collect()
+    }
+
+    #[test]
+    fn autocorrelation_time_of_independent_samples_is_one_half() {
+        let tau = autocorrelation_time(&ar1(0.0, 100_000));
+        assert!((tau - 0.5).abs() < 0.05, "τ = {tau}");
+    }
+
+    #[test]
+    fn autocorrelation_time_of_an_ar1_series_matches_its_closed_form() {
+        // τ = (1 + a) / (2 (1 − a)) for an AR(1) process.
+        for (a, want) in [(0.5, 1.5), (0.9, 9.5)] {
+            let tau = autocorrelation_time(&ar1(a, 200_000));
+            assert!(
+                (tau / want - 1.0).abs() < 0.1,
+                "a = {a}: τ = {tau}, want {want}"
+            );
+        }
+    }
+
+    #[test]
+    fn correlated_error_is_never_below_the_plain_one_and_degenerate_series_are_handled() {
+        let s = stats(&ar1(0.9, 150));
+        assert!(s.sem_corr >= s.sem && s.tau > 1.0, "{s:?}");
+        let flat = stats(&[0.8; 10]);
+        assert_eq!(flat.tau, 0.5);
+        assert!(flat.sem_corr < 1e-15, "{flat:?}");
+        assert_eq!(autocorrelation_time(&[1.0, 2.0]), 0.5);
+        let alternating: Vec<f64> = (0..50).map(|i| (i % 2) as f64).collect();
+        assert_eq!(autocorrelation_time(&alternating), 0.5);
     }
 
     #[test]

@@ -55,7 +55,7 @@ pub const RUN_FILES: [&str; 6] = [
 ];
 
 pub const TAPS_HEADER: &str = "tap,gamma,branch,level,phi,phi_area,height,steps,settled,hash";
-pub const LEVELS_HEADER: &str = "level,gamma,branch,n,mean_phi,std_phi,sem_phi,mean_phi_area,std_phi_area,sem_phi_area,unsettled";
+pub const LEVELS_HEADER: &str = "level,gamma,branch,n,mean_phi,std_phi,sem_phi,mean_phi_area,std_phi_area,sem_phi_area,unsettled,tau_phi,sem_phi_corr";
 
 /// How a run is driven.
 #[derive(Clone, Debug, Default)]
@@ -753,7 +753,7 @@ fn write_levels(
         let l = schedule.levels[i];
         let (a, b): (Stats, Stats) = (measure::stats(&acc.phi), measure::stats(&acc.phi_area));
         out.push_str(&format!(
-            "{i},{},{},{},{:.10},{:.10},{:.10},{:.10},{:.10},{:.10},{}\n",
+            "{i},{},{},{},{:.10},{:.10},{:.10},{:.10},{:.10},{:.10},{},{:.4},{:.10}\n",
             format_gamma(l.gamma),
             l.branch,
             a.n,
@@ -763,7 +763,9 @@ fn write_levels(
             b.mean,
             b.std,
             b.sem,
-            acc.unsettled
+            acc.unsettled,
+            a.tau,
+            a.sem_corr
         ));
     }
     let path = dir.join(LEVELS_FILE);

@@ -280,7 +280,7 @@ pub fn to_csv(cells: &[CellResult]) -> String {
 
 pub fn to_markdown(cells: &[CellResult], o: &Options) -> String {
     let mut s = format!(
-        "Shape {}, {} particles, taps at Γ = {:?} ({} each, the first discarded). Reference: the finest cell (f64, smallest δt, most iterations). φ error = max over Γ of |φ − φ_ref| in combined SEMs (and absolute). Energy drift: ΔE/(M g r) of the resting pile over 10 time units.\n\n",
+        "Shape {}, {} particles, taps at Γ = {:?} ({} each, the first discarded). Reference: the finest cell (f64, smallest δt, most iterations). φ error = max over Γ of |φ − φ_ref| in combined SEMs (plain std/√n, not corrected for correlation between taps) and absolute. Energy drift: ΔE/(M g r) of the resting pile over 10 time units.\n\n",
         o.shape.label(),
         o.particles,
         o.gammas,

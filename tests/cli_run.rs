@@ -110,12 +110,12 @@ fn a_run_writes_every_output_file_and_column() {
     let lv: Vec<&str> = levels.lines().collect();
     assert_eq!(
         lv[0],
-        "level,gamma,branch,n,mean_phi,std_phi,sem_phi,mean_phi_area,std_phi_area,sem_phi_area,unsettled"
+        "level,gamma,branch,n,mean_phi,std_phi,sem_phi,mean_phi_area,std_phi_area,sem_phi_area,unsettled,tau_phi,sem_phi_corr"
     );
     assert_eq!(lv.len(), 4);
     for (i, l) in lv[1..].iter().enumerate() {
         let f: Vec<&str> = l.split(',').collect();
-        assert_eq!(f.len(), 11);
+        assert_eq!(f.len(), 13);
         assert_eq!(f[0].parse::<usize>().unwrap(), i);
         assert_eq!(f[3], "2", "n = average_last settled taps");
         // The mean is the mean of the level's last two φ values in taps.csv.
@@ -129,6 +129,13 @@ fn a_run_writes_every_output_file_and_column() {
             assert!(v.parse::<f64>().unwrap() >= 0.0);
         }
         assert_eq!(f[10], "0");
+        // Two averaged taps are too few to see a correlation: τ = 1/2, corrected SEM = SEM.
+        assert_eq!(f[11], "0.5000", "tau_phi");
+        let (sem, sem_corr): (f64, f64) = (f[6].parse().unwrap(), f[12].parse().unwrap());
+        assert!(
+            (sem_corr - sem).abs() < 1e-9,
+            "sem_phi_corr {sem_corr} vs sem_phi {sem}"
+        );
     }
 
     let info: serde_json::Value =

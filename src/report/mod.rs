@@ -53,14 +53,26 @@ pub struct LevelRow {
     pub std_area: f64,
     pub sem_area: f64,
     pub unsettled: u64,
+    /// Integrated autocorrelation time of φ over the averaged taps (absent in run
+    /// directories written before it was recorded).
+    pub tau: Option<f64>,
+    /// The correlation-corrected standard error of the mean φ; `sem` where `tau` is absent.
+    pub sem_corr: f64,
 }
 
 impl LevelRow {
     fn parse(line: &str) -> Option<LevelRow> {
         let f: Vec<&str> = line.split(',').collect();
-        if f.len() != 11 {
+        // 11 columns before the autocorrelation time was recorded, 13 since.
+        if f.len() != 11 && f.len() != 13 {
             return None;
         }
+        let sem: f64 = f[6].parse().ok()?;
+        let (tau, sem_corr) = if f.len() == 13 {
+            (Some(f[11].parse().ok()?), f[12].parse().ok()?)
+        } else {
+            (None, sem)
+        };
         Some(LevelRow {
             level: f[0].parse().ok()?,
             gamma: f[1].parse().ok()?,
@@ -68,11 +80,13 @@ impl LevelRow {
             n: f[3].parse().ok()?,
             mean: f[4].parse().ok()?,
             std: f[5].parse().ok()?,
-            sem: f[6].parse().ok()?,
+            sem,
             mean_area: f[7].parse().ok()?,
             std_area: f[8].parse().ok()?,
             sem_area: f[9].parse().ok()?,
             unsettled: f[10].parse().ok()?,
+            tau,
+            sem_corr,
         })
     }
 }

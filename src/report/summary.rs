@@ -20,6 +20,7 @@ pub struct ShapeSummary {
     pub unsettled_taps: usize,
     pub gamma_min: f64,
     pub phi_min: f64,
+    /// The correlation-corrected standard error of φ_min (`sem_phi_corr`).
     pub phi_min_sem: f64,
     /// The minimum is inside the Γ range and both ends lie more than 2 SEM above it.
     pub interior_minimum: bool,
@@ -71,7 +72,7 @@ pub struct Summary {
 }
 
 fn z(a: &LevelRow, b: &LevelRow) -> f64 {
-    let e = (a.sem * a.sem + b.sem * b.sem).sqrt();
+    let e = (a.sem_corr * a.sem_corr + b.sem_corr * b.sem_corr).sqrt();
     if e > 0.0 {
         (a.mean - b.mean).abs() / e
     } else {
@@ -90,8 +91,8 @@ fn summarise(r: &RunData) -> Option<ShapeSummary> {
         .max_by(|a, b| a.gamma.total_cmp(&b.gamma).then(branch_pref(b, a)))?;
     let interior = min.gamma > lowest.gamma
         && min.gamma < highest.gamma
-        && lowest.mean - min.mean > 2.0 * (lowest.sem.hypot(min.sem))
-        && highest.mean - min.mean > 2.0 * (highest.sem.hypot(min.sem));
+        && lowest.mean - min.mean > 2.0 * (lowest.sem_corr.hypot(min.sem_corr))
+        && highest.mean - min.mean > 2.0 * (highest.sem_corr.hypot(min.sem_corr));
     let (mut pmin, mut pmax) = (f64::MAX, f64::MIN);
     for l in &levels {
         pmin = pmin.min(l.mean);
@@ -158,7 +159,7 @@ fn summarise(r: &RunData) -> Option<ShapeSummary> {
         unsettled_taps: r.taps.iter().filter(|t| !t.settled).count(),
         gamma_min: min.gamma,
         phi_min: min.mean,
-        phi_min_sem: min.sem,
+        phi_min_sem: min.sem_corr,
         interior_minimum: interior,
         gamma_low: lowest.gamma,
         phi_at_low_gamma: lowest.mean,
@@ -693,6 +694,7 @@ fn level_step(runs: &[RunData]) -> f64 {
 pub fn to_markdown(s: &Summary, title: &str) -> String {
     let mut m = format!("# {title}\n\n");
     m.push_str("Measured from the run directories; every verdict below is computed from the data in this directory, not assumed.\n\n");
+    m.push_str("SEM is the standard error of a level's mean φ corrected for the correlation between successive taps: std·√(2τ/n), τ the integrated autocorrelation time of the level's averaged taps (`tau_phi` in levels.csv; 1/2 for independent taps, when this is std/√n). The figures' error bars are the plain std/√n.\n\n");
     m.push_str("## Per shape\n\n| shape | levels | taps (unsettled) | Γ_min | φ_min ± SEM | φ at lowest Γ | φ at highest Γ | φ range | branches: within 2 SEM / max | largest jump | taps in 0.80–0.83 | Δφ high − low |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for x in &s.shapes {
         let br = match (x.branch_within_2sem, x.branch_max_z) {
