@@ -206,9 +206,11 @@ mod rapier {
                 colliders.insert_with_parent(c, h, &mut bodies);
                 handles.push(h);
             }
-            let mut params = IntegrationParameters::default();
-            params.dt = DT as f32;
-            params.num_solver_iterations = iterations;
+            let params = IntegrationParameters {
+                dt: DT as f32,
+                num_solver_iterations: iterations,
+                ..Default::default()
+            };
             Rapier {
                 bodies,
                 colliders,
@@ -486,33 +488,27 @@ struct Row {
     name: String,
     settle_steps: usize,
     settled: Measured,
-    tap_steps: usize,
+    /// Mean over the taps.
+    tap_steps: f64,
+    /// φ: mean over the taps; overlaps: mean of the means, and the largest seen.
     tapped: Measured,
     ms_per_step: f64,
+    /// Mean over the taps.
     ms_per_tap: f64,
 }
 
-fn run(kind: ShapeKind, e: &mut dyn Engine) -> Row {
+/// Steps until every body has been quiet for 0.5 time units (or CAP), after `tap_start`
+/// when `gamma` > 0: the box flies ballistically and stops dead on landing. Returns the
+/// steps taken and the seconds spent inside `step`.
+fn until_rest(e: &mut dyn Engine, gamma: f64) -> (usize, f64) {
     let need = (0.5 / DT).ceil() as usize;
-    let mut run_quiet = 0;
-    let mut settle_steps = 0;
-    while settle_steps < CAP {
-        e.step(0.0);
-        settle_steps += 1;
-        run_quiet = if quiet(&e.bodies()) { run_quiet + 1 } else { 0 };
-        if run_quiet >= need {
-            break;
-        }
+    let (mut v, mut y) = (gamma, 0.0f64);
+    let mut flying = gamma > 0.0;
+    if flying {
+        e.tap_start(gamma);
     }
-    let settled = measure(kind, &e.bodies(), e.box_y());
-    // The tap: ballistic box, stopping dead on landing; time only the steps.
-    let (mut v, mut y) = (GAMMA, 0.0f64);
-    let mut flying = true;
-    let mut tap_steps = 0;
-    let mut stepping = 0.0;
-    run_quiet = 0;
-    e.tap_start(GAMMA);
-    while tap_steps < CAP {
+    let (mut steps, mut run_quiet, mut stepping) = (0, 0, 0.0);
+    while steps < CAP {
         let mut vstep = 0.0;
         if flying {
             v -= DT;
@@ -530,7 +526,7 @@ fn run(kind: ShapeKind, e: &mut dyn Engine) -> Row {
         let t = Instant::now();
         e.step(vstep);
         stepping += t.elapsed().as_secs_f64();
-        tap_steps += 1;
+        steps += 1;
         if !flying {
             run_quiet = if quiet(&e.bodies()) { run_quiet + 1 } else { 0 };
             if run_quiet >= need {
@@ -538,15 +534,37 @@ fn run(kind: ShapeKind, e: &mut dyn Engine) -> Row {
             }
         }
     }
-    let tapped = measure(kind, &e.bodies(), e.box_y());
+    (steps, stepping)
+}
+
+/// Settle the deposit, then `taps` taps at Γ = GAMMA, each until rest. Per-tap cost varies
+/// from tap to tap (the steps to come to rest do), so it is averaged over the taps.
+fn run(kind: ShapeKind, e: &mut dyn Engine, taps: usize) -> Row {
+    let (settle_steps, _) = until_rest(e, 0.0);
+    let settled = measure(kind, &e.bodies(), e.box_y());
+    let (mut steps, mut seconds) = (0, 0.0);
+    let mut tapped = Measured {
+        phi: 0.0,
+        overlap_mean: 0.0,
+        overlap_max: 0.0,
+    };
+    for _ in 0..taps {
+        let (n, s) = until_rest(e, GAMMA);
+        steps += n;
+        seconds += s;
+        let m = measure(kind, &e.bodies(), e.box_y());
+        tapped.phi += m.phi / taps as f64;
+        tapped.overlap_mean += m.overlap_mean / taps as f64;
+        tapped.overlap_max = tapped.overlap_max.max(m.overlap_max);
+    }
     Row {
         name: e.name(),
         settle_steps,
         settled,
-        tap_steps,
+        tap_steps: steps as f64 / taps as f64,
         tapped,
-        ms_per_step: 1e3 * stepping / tap_steps as f64,
-        ms_per_tap: 1e3 * stepping,
+        ms_per_step: 1e3 * seconds / steps as f64,
+        ms_per_tap: 1e3 * seconds / taps as f64,
     }
 }
 
@@ -566,8 +584,14 @@ fn main() {
             }
         })
         .collect();
+    let taps: usize = args
+        .windows(2)
+        .find(|w| w[0] == "--taps")
+        .map(|w| w[1].parse().expect("--taps: a number of taps, 1 or more"))
+        .unwrap_or(5)
+        .max(1);
     println!(
-        "Same scene, same run: 500 particles, Γ = {GAMMA} tap, δt = {DT:.6}. Ratio = polytap Fx 20/20 ms per tap / engine ms per tap.\n"
+        "Same scene, same run: 500 particles, {taps} taps at Γ = {GAMMA} after settling, δt = {DT:.6}. Per tap: the mean over the taps. Ratio = polytap Fx 20/20 ms per tap / engine ms per tap.\n"
     );
     for kind in shapes {
         let mut engines: Vec<Box<dyn Engine>> = vec![
@@ -581,16 +605,19 @@ fn main() {
         if matches!(kind, ShapeKind::Disk | ShapeKind::Polygon(3..=8)) {
             engines.push(Box::new(box2d::Box2d::new(kind)));
         }
-        let rows: Vec<Row> = engines.iter_mut().map(|e| run(kind, e.as_mut())).collect();
+        let rows: Vec<Row> = engines
+            .iter_mut()
+            .map(|e| run(kind, e.as_mut(), taps))
+            .collect();
         let base = rows[0].ms_per_tap;
         println!("### {kind}\n");
         println!(
-            "| engine | ms/step | steps to settle | steps/tap | ms/tap | polytap Fx 20/20 ÷ this | φ settled | φ tapped | overlap mean | overlap max |"
+            "| engine | ms/step | steps to settle | steps/tap | ms/tap | polytap Fx 20/20 ÷ this | φ settled | φ tapped (mean) | overlap mean | overlap max |"
         );
         println!("|---|---|---|---|---|---|---|---|---|---|");
         for r in &rows {
             println!(
-                "| {} | {:.3} | {} | {} | {:.0} | {:.2} | {:.4} | {:.4} | {:.4} | {:.4} |",
+                "| {} | {:.3} | {} | {:.0} | {:.0} | {:.2} | {:.4} | {:.4} | {:.4} | {:.4} |",
                 r.name,
                 r.ms_per_step,
                 r.settle_steps,
