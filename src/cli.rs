@@ -540,15 +540,6 @@ fn reproduce_command(a: ReproduceArgs) -> i32 {
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs").join(&a.preset));
     let started = std::time::Instant::now();
-    if !a.quiet {
-        eprintln!(
-            "reproduce --preset {}: {} shapes + {} fine N = 14 runs, {workers} workers, into {}",
-            a.preset,
-            shapes.len(),
-            a.realizations,
-            out.display()
-        );
-    }
     match reproduce(
         &a.preset,
         &shapes,

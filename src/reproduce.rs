@@ -7,7 +7,7 @@
 //! Layout of the output directory:
 //!
 //! ```text
-//! DIR/sweep.json          the plan: preset, runs (name, role, shape, seed)
+//! DIR/sweep.json          the plan: preset, runs (name, role, shape, seed, taps, particles)
 //! DIR/runs/<name>/        one run directory per run (see run.rs)
 //! DIR/figures/fig1..5.*   SVG, PNG and the CSV behind each figure
 //! DIR/summary.md, .json   the paper's claims checked against the data
@@ -18,7 +18,7 @@ use crate::run::{RunEnd, RunError, RunOptions};
 use crate::scene::{Ramp, Scene, ShapeSpec};
 use crate::shape::{MAX_POLYGON_SIDES, MIN_POLYGON_SIDES};
 use crate::sweep::{self, Job, JobOutcome};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// The fine Γ schedule of the Fig. 4 runs for a preset: (ramp, taps per level, averaged).
@@ -105,16 +105,19 @@ fn slug(spec: &ShapeSpec) -> String {
     }
 }
 
-#[derive(Serialize)]
+#[derive(Serialize, Deserialize)]
 struct PlanEntry {
     name: String,
     role: String,
     shape: String,
     seed: u64,
     taps: u64,
+    /// Absent in plans written before it was recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    particles: Option<i64>,
 }
 
-#[derive(Serialize)]
+#[derive(Serialize, Deserialize)]
 struct PlanFile {
     preset: String,
     runs: Vec<PlanEntry>,
@@ -132,6 +135,9 @@ pub fn plan(
     for (i, spec) in shapes.iter().enumerate() {
         let mut s = base.clone();
         s.particles.shape = spec.clone();
+        // The i-th shape of --shapes gets seed base + i. (Seeding by shape, base + N, would let
+        // sweeps of different shape lists share runs; trying it exposed the deep-contact
+        // warm-start collapse fixed in contact.rs. Not changed yet: it renews every sample.)
         s.preparation.seed = base.preparation.seed + i as u64;
         if preset == "paper" && matches!(spec, ShapeSpec::Name(_)) {
             // The paper ran disks on the decreasing branch only.
@@ -168,7 +174,64 @@ pub fn plan(
     Ok(jobs)
 }
 
-/// Write `sweep.json`: the plan's preset and runs.
+/// Refuse, before anything is written or run, an output directory that holds another sweep:
+/// a `sweep.json` of another preset or particle count (its figures would mix the two), or a
+/// run directory of the plan's whose scene is not the plan's (a finished one would be taken
+/// as done, an unfinished one continued). The same sweep again, or with more shapes, passes.
+pub fn check_existing(preset: &str, jobs: &[Job], out: &Path) -> Result<(), String> {
+    let plan_path = out.join("sweep.json");
+    let remedy = "choose another --out, or remove it";
+    if plan_path.exists() {
+        let old: PlanFile = std::fs::read_to_string(&plan_path)
+            .map_err(|e| e.to_string())
+            .and_then(|t| serde_json::from_str(&t).map_err(|e| e.to_string()))
+            .map_err(|e| {
+                format!(
+                    "{} is not a polytap sweep plan ({e}): {remedy}",
+                    plan_path.display()
+                )
+            })?;
+        if old.preset != preset {
+            return Err(format!(
+                "{} holds a sweep of the {:?} preset, not {preset:?}: {remedy}",
+                out.display(),
+                old.preset
+            ));
+        }
+        let count = jobs.first().map(|j| j.scene.particles.count);
+        if let Some(n) = old
+            .runs
+            .iter()
+            .find_map(|r| r.particles)
+            .filter(|n| Some(*n) != count)
+        {
+            return Err(format!(
+                "{} holds a sweep of {n} particles per run, not {}: {remedy}",
+                out.display(),
+                count.unwrap_or(0)
+            ));
+        }
+    }
+    for j in jobs {
+        if !j.dir.join(crate::run::SCENE_FILE).exists() {
+            continue;
+        }
+        match crate::run::read_scene(&j.dir) {
+            Ok(existing) if existing == j.scene => {}
+            Ok(_) => {
+                return Err(format!(
+                    "{} holds a run of another scene than this sweep's {}: {remedy}",
+                    j.dir.display(),
+                    j.name
+                ));
+            }
+            Err(e) => return Err(e.to_string()),
+        }
+    }
+    Ok(())
+}
+
+/// Write `sweep.json`: the plan's preset and runs (call `check_existing` first).
 pub fn write_plan_file(preset: &str, jobs: &[Job], out: &Path) -> Result<(), String> {
     let file = PlanFile {
         preset: preset.into(),
@@ -184,6 +247,7 @@ pub fn write_plan_file(preset: &str, jobs: &[Job], out: &Path) -> Result<(), Str
                 shape: j.scene.particles.shape.label(),
                 seed: j.scene.preparation.seed,
                 taps: j.scene.schedule().total_taps(),
+                particles: Some(j.scene.particles.count),
             })
             .collect(),
     };
@@ -221,7 +285,19 @@ pub fn reproduce(
                 .map_err(|e| RunError::Input(format!("--particles {n}: {e}")))?;
         }
     }
+    check_existing(preset, &jobs, out).map_err(RunError::Input)?;
     write_plan_file(preset, &jobs, out).map_err(RunError::Failed)?;
+    if !opts.quiet {
+        let plural =
+            |n: usize, one: &str, many: &str| format!("{n} {}", if n == 1 { one } else { many });
+        eprintln!(
+            "reproduce --preset {preset}: {} + {}, {}, into {}",
+            plural(shapes.len(), "shape", "shapes"),
+            plural(realizations as usize, "fine N = 14 run", "fine N = 14 runs"),
+            plural(workers, "worker", "workers"),
+            out.display()
+        );
+    }
     let outcomes = sweep::run_jobs(&jobs, workers, opts);
     let mut failures = Vec::new();
     let mut interrupted = false;

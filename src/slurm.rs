@@ -118,6 +118,7 @@ pub fn jobs(o: &SlurmOptions, out: &Path) -> Result<Vec<Job>, String> {
 /// Write the sweep's files into `out` (see the module docs); the array size.
 pub fn write_sweep(o: &SlurmOptions, out: &Path) -> Result<usize, String> {
     let jobs = jobs(o, out)?;
+    reproduce::check_existing(&o.preset, &jobs, out)?;
     let sl = out.join("slurm");
     for d in [sl.join("scenes"), sl.join("logs"), out.join("runs")] {
         std::fs::create_dir_all(&d).map_err(|e| format!("cannot create {}: {e}", d.display()))?;

@@ -44,20 +44,23 @@ pub fn run_jobs(jobs: &[Job], workers: usize, opts: &RunOptions) -> Vec<JobOutco
 }
 
 fn run_one(job: &Job, opts: &RunOptions) -> JobOutcome {
-    let result = match run::status(&job.dir) {
-        RunStatus::Done { .. } => return JobOutcome::Skipped,
-        RunStatus::NotStarted => run::start(&job.scene, &job.dir, opts),
-        _ => {
-            // A partial or failed run is continued from its checkpoint if it is the same scene;
-            // a directory holding another scene is an error, never overwritten.
-            match run::read_scene(&job.dir) {
-                Ok(existing) if existing == job.scene => run::resume(&job.dir, opts),
-                Ok(_) => Err(RunError::Input(format!(
-                    "{} holds a run of a different scene; remove it or choose another output directory",
-                    job.dir.display()
-                ))),
-                Err(e) => Err(e),
-            }
+    let status = run::status(&job.dir);
+    let result = if matches!(status, RunStatus::NotStarted) {
+        run::start(&job.scene, &job.dir, opts)
+    } else {
+        // A finished run is kept and a partial or failed one continued from its checkpoint, if
+        // it is this job's scene; a directory holding another scene is an error, never
+        // overwritten or taken for this job.
+        match run::read_scene(&job.dir) {
+            Ok(existing) if existing == job.scene => match status {
+                RunStatus::Done { .. } => return JobOutcome::Skipped,
+                _ => run::resume(&job.dir, opts),
+            },
+            Ok(_) => Err(RunError::Input(format!(
+                "{} holds a run of a different scene; remove it or choose another output directory",
+                job.dir.display()
+            ))),
+            Err(e) => Err(e),
         }
     };
     match result {
