@@ -121,22 +121,56 @@ impl<S: Scalar> Contact<S> {
 
     /// Carry the accumulated impulses of `old` (the same pair last step) over to every point
     /// whose feature id persists.
-    pub fn inherit(&mut self, old: &Contact<S>) {
+    /// Warm-start from last step's contact of the same pair: each point takes the impulses of
+    /// the old point with its feature id. If no id persists and the pair is overlapping by
+    /// more than `deep`, the new points share the old points' total impulses evenly instead.
+    ///
+    /// Why the fallback: at a deep overlap between many-sided polygons several faces are
+    /// within the SAT tie tolerance, so the reference and incident faces — and with them the
+    /// feature ids — change from step to step. Matching by id alone then drops the warm start
+    /// of exactly the contacts that carry a pile's weight, the solver's 20 sweeps cannot
+    /// rebuild the impulse of a 40-layer column each step, and the pile sinks into itself
+    /// (measured: 500 14-gons after a Γ = 12 landing kept the id of 12 % of their points
+    /// deeper than 0.1 r, against 99.6–100 % of all points in a resting pile, and crept to
+    /// φ ≈ 0.97). Shallow contacts keep Box2D 2.x's id-only rule; the fallback uses only the
+    /// cached ids and impulses, which the checkpoint and the state hash already cover.
+    pub fn inherit(&mut self, old: &Contact<S>, deep: S) {
+        let mut matched = false;
+        let mut deepest = S::ZERO;
         for p in &mut self.points[..self.count as usize] {
+            deepest = deepest.min(p.separation);
             if let Some(q) = old.points[..old.count as usize]
                 .iter()
                 .find(|q| q.id == p.id)
             {
                 p.normal_impulse = q.normal_impulse;
                 p.tangent_impulse = q.tangent_impulse;
+                matched = true;
             }
+        }
+        if matched || deepest >= -deep || old.count == 0 {
+            return;
+        }
+        let olds = &old.points[..old.count as usize];
+        let (mut ln, mut lt) = (S::ZERO, S::ZERO);
+        for q in olds {
+            ln += q.normal_impulse;
+            lt += q.tangent_impulse;
+        }
+        if self.count == 2 {
+            (ln, lt) = (ln * S::HALF, lt * S::HALF);
+        }
+        for p in &mut self.points[..self.count as usize] {
+            p.normal_impulse = ln;
+            p.tangent_impulse = lt;
         }
     }
 }
 
 /// Match `new` (sorted by key) against `old` (sorted by key), warm-starting every persisting
-/// point. A linear merge: O(|new| + |old|), independent of any hashing.
-pub fn carry_over<S: Scalar>(new: &mut [Contact<S>], old: &[Contact<S>]) {
+/// point (see `Contact::inherit`; `deep` is its overlap threshold). A linear merge:
+/// O(|new| + |old|), independent of any hashing.
+pub fn carry_over<S: Scalar>(new: &mut [Contact<S>], old: &[Contact<S>], deep: S) {
     let mut j = 0;
     for c in new.iter_mut() {
         let k = c.key();
@@ -144,7 +178,63 @@ pub fn carry_over<S: Scalar>(new: &mut [Contact<S>], old: &[Contact<S>]) {
             j += 1;
         }
         if j < old.len() && old[j].key() == k {
-            c.inherit(&old[j]);
+            c.inherit(&old[j], deep);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::num::Fx;
+
+    fn contact(ids: &[u16], sep: f64, impulses: &[(f64, f64)]) -> Contact<Fx> {
+        let mut c = Contact::<Fx> {
+            count: ids.len() as u8,
+            ..Default::default()
+        };
+        for (k, p) in c.points[..ids.len()].iter_mut().enumerate() {
+            p.id = FeatureId(ids[k]);
+            p.separation = Fx::from_f64(sep);
+            if let Some(&(n, t)) = impulses.get(k) {
+                p.normal_impulse = Fx::from_f64(n);
+                p.tangent_impulse = Fx::from_f64(t);
+            }
+        }
+        c
+    }
+
+    fn impulses(c: &Contact<Fx>) -> Vec<(f64, f64)> {
+        c.points[..c.count as usize]
+            .iter()
+            .map(|p| (p.normal_impulse.to_f64(), p.tangent_impulse.to_f64()))
+            .collect()
+    }
+
+    #[test]
+    fn a_persisting_id_keeps_its_own_impulses() {
+        let old = contact(&[1, 2], -0.3, &[(0.5, 0.125), (0.25, -0.125)]);
+        let mut new = contact(&[2, 7], -0.3, &[]);
+        new.inherit(&old, Fx::from_f64(0.02));
+        assert_eq!(impulses(&new), vec![(0.25, -0.125), (0.0, 0.0)]);
+    }
+
+    #[test]
+    fn a_deep_pair_whose_ids_all_changed_shares_the_old_total() {
+        let old = contact(&[1, 2], -0.3, &[(0.5, 0.125), (0.25, -0.0625)]);
+        let mut two = contact(&[5, 6], -0.3, &[]);
+        two.inherit(&old, Fx::from_f64(0.02));
+        assert_eq!(impulses(&two), vec![(0.375, 0.03125), (0.375, 0.03125)]);
+        let mut one = contact(&[9], -0.3, &[]);
+        one.inherit(&old, Fx::from_f64(0.02));
+        assert_eq!(impulses(&one), vec![(0.75, 0.0625)]);
+    }
+
+    #[test]
+    fn a_shallow_pair_whose_ids_changed_starts_cold_as_in_box2d() {
+        let old = contact(&[1, 2], -0.01, &[(0.5, 0.125), (0.25, -0.0625)]);
+        let mut new = contact(&[5, 6], -0.01, &[]);
+        new.inherit(&old, Fx::from_f64(0.02));
+        assert_eq!(impulses(&new), vec![(0.0, 0.0), (0.0, 0.0)]);
     }
 }

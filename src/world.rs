@@ -441,7 +441,9 @@ impl<S: Scalar> World<S> {
                 }
             }
         }
-        contact::carry_over(&mut sc.next, &self.contacts);
+        // Deeper than 4 linear slops: beyond the overlaps of a resting pile (≤ 0.012 r).
+        let deep = self.config.solver.linear_slop * S::from_int(4);
+        contact::carry_over(&mut sc.next, &self.contacts, deep);
         core::mem::swap(&mut self.contacts, &mut sc.next);
     }
 

@@ -1,0 +1,46 @@
+//! Contract: a pile that lands hard keeps carrying its weight. 500 14-gons of the quick preset,
+//! placed with seed 15 and tapped four times at Γ = 12 (`Fx`, the paper's solver), settle after
+//! every tap, and at rest φ stays below 0.85 and the deepest overlap below 0.05 r.
+//!
+//! This exact scene is the regression: with warm starting matched by feature id alone, its
+//! fourth landing left contacts deeper than 0.1 r whose SAT faces — hence ids — changed every
+//! step (12 % kept their id, against 99.6–100 % in a resting pile), so they lost their warm
+//! start, the 20 velocity sweeps could not rebuild the impulse of the 40-layer column each
+//! step, and the pile sank into itself: φ 0.967 with overlaps up to 0.7 r, and the tap hit the
+//! 20 000-step cap (and so did every later tap). `Contact::inherit` now hands a deep pair whose
+//! ids all changed the old points' total impulses. Measured after the fix: the four taps settle
+//! in 1709–1833 steps at φ 0.772–0.785.
+#![allow(clippy::float_arithmetic)]
+
+use polytap::measure;
+use polytap::num::{Fx, Scalar};
+use polytap::protocol::tap::tap;
+use polytap::scene::{Scene, ShapeSpec};
+
+#[test]
+fn a_hard_landing_does_not_collapse_the_pile() {
+    let mut scene = Scene::preset("quick").unwrap();
+    scene.particles.shape = ShapeSpec::Sides(14);
+    scene.preparation.seed = 15;
+    let (mut w, _) = polytap::run::build_world::<Fx>(&scene).unwrap();
+    let mut steps = 0;
+    while !w.is_at_rest() && steps < 20_000 {
+        w.step().unwrap();
+        steps += 1;
+    }
+    assert!(w.is_at_rest(), "the deposit did not settle");
+    for t in 1..=4 {
+        let o = tap(&mut w, Fx::from_int(12), 20_000, None).unwrap();
+        let phi = measure::packing_fraction(&w).phi;
+        let overlap = measure::penetration(&w).max;
+        assert!(
+            o.settled,
+            "tap {t} hit the step cap (φ {phi:.4}, overlap {overlap:.3} r)"
+        );
+        assert!(
+            phi < 0.85,
+            "tap {t}: φ = {phi:.4}: the pile sank into itself"
+        );
+        assert!(overlap < 0.05, "tap {t}: deepest overlap {overlap:.4} r");
+    }
+}
