@@ -2,7 +2,9 @@
 //! the impulses accumulated on each point (the warm-start cache), and the per-step solver data
 //! derived from them. The list of contacts is kept sorted by key `(a, other)`; each step's new
 //! list is matched against the previous one by a merge of the two sorted lists (no hashing),
-//! and impulses carry over for every point whose feature id persists.
+//! and impulses carry over for every point whose feature id persists — or, for a deeply
+//! overlapping pair none of whose ids persists, as the old points' total shared evenly
+//! (`Contact::inherit` says why).
 //!
 //! Only the key, the point ids and the two impulses per point shape the future (everything
 //! else is recomputed from positions at the start of each step); they are what the state hash
