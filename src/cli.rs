@@ -115,18 +115,36 @@ struct ReproduceArgs {
     /// Worker threads (default: the number of cores). Results do not depend on it.
     #[arg(long)]
     jobs: Option<usize>,
+    #[command(flatten)]
+    sweep: SweepArgs,
+    /// No progress output.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// What a sweep runs: shared by `reproduce` and `slurm`.
+#[derive(Args, Debug)]
+struct SweepArgs {
     /// Shapes to run, e.g. 3,4,5,6,14,disk (default: the preset's).
     #[arg(long)]
     shapes: Option<String>,
-    /// Independent N = 14 fine-ΔΓ realizations for Fig. 4 (default 2).
+    /// Independent N = 14 fine-ΔΓ realizations for Fig. 4.
     #[arg(long, default_value_t = 2)]
     realizations: u32,
     /// Override the number of particles of every run.
     #[arg(long)]
     particles: Option<i64>,
-    /// No progress output.
-    #[arg(long)]
-    quiet: bool,
+}
+
+impl SweepArgs {
+    /// `--shapes`, or the preset's shapes.
+    fn shapes(&self, preset: &str) -> Result<Vec<crate::scene::ShapeSpec>, String> {
+        use crate::reproduce::{default_shapes, parse_shapes};
+        Ok(match self.shapes.as_deref() {
+            Some(s) => parse_shapes(s)?,
+            None => default_shapes(preset),
+        })
+    }
 }
 
 #[derive(Args, Debug)]
@@ -153,15 +171,8 @@ struct SlurmArgs {
     /// a minute less).
     #[arg(long)]
     max_wall: Option<String>,
-    /// Shapes to run (default: the preset's).
-    #[arg(long)]
-    shapes: Option<String>,
-    /// Independent N = 14 fine-ΔΓ realizations for Fig. 4.
-    #[arg(long, default_value_t = 2)]
-    realizations: u32,
-    /// Override the number of particles of every run.
-    #[arg(long)]
-    particles: Option<i64>,
+    #[command(flatten)]
+    sweep: SweepArgs,
     /// The polytap binary the tasks run (default: this one).
     #[arg(long)]
     binary: Option<PathBuf>,
@@ -426,13 +437,8 @@ fn slurm_command(a: SlurmArgs) -> i32 {
     if let Err(e) = crate::scene::preset_text(&a.preset) {
         return fail(EXIT_USAGE, e);
     }
-    let shapes = match a
-        .shapes
-        .as_deref()
-        .map(crate::reproduce::parse_shapes)
-        .transpose()
-    {
-        Ok(s) => s.unwrap_or_else(|| crate::reproduce::default_shapes(&a.preset)),
+    let shapes = match a.sweep.shapes(&a.preset) {
+        Ok(s) => s,
         Err(e) => return fail(EXIT_USAGE, e),
     };
     let time = match parse_slurm_time(&a.time) {
@@ -469,8 +475,8 @@ fn slurm_command(a: SlurmArgs) -> i32 {
     let o = SlurmOptions {
         preset: a.preset.clone(),
         shapes,
-        realizations: a.realizations,
-        particles: a.particles,
+        realizations: a.sweep.realizations,
+        particles: a.sweep.particles,
         partition: a.partition.clone(),
         account: a.account.clone(),
         time,
@@ -513,12 +519,12 @@ fn slurm_command(a: SlurmArgs) -> i32 {
 }
 
 fn reproduce_command(a: ReproduceArgs) -> i32 {
-    use crate::reproduce::{ReproduceEnd, default_shapes, parse_shapes, reproduce};
+    use crate::reproduce::{ReproduceEnd, reproduce};
     if let Err(e) = crate::scene::preset_text(&a.preset) {
         return fail(EXIT_USAGE, e);
     }
-    let shapes = match a.shapes.as_deref().map(parse_shapes).transpose() {
-        Ok(s) => s.unwrap_or_else(|| default_shapes(&a.preset)),
+    let shapes = match a.sweep.shapes(&a.preset) {
+        Ok(s) => s,
         Err(e) => return fail(EXIT_USAGE, e),
     };
     if a.jobs == Some(0) {
@@ -543,8 +549,8 @@ fn reproduce_command(a: ReproduceArgs) -> i32 {
     match reproduce(
         &a.preset,
         &shapes,
-        a.realizations,
-        a.particles,
+        a.sweep.realizations,
+        a.sweep.particles,
         &out,
         workers,
         &opts,

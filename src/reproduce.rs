@@ -123,11 +123,13 @@ struct PlanFile {
     runs: Vec<PlanEntry>,
 }
 
-/// The sweep for a preset: the coarse runs of `shapes`, and `realizations` fine N = 14 runs.
+/// The sweep for a preset: the coarse runs of `shapes`, and `realizations` fine N = 14 runs,
+/// each with `particles` particles if given (the preset's otherwise).
 pub fn plan(
     preset: &str,
     shapes: &[ShapeSpec],
     realizations: u32,
+    particles: Option<i64>,
     out: &Path,
 ) -> Result<Vec<Job>, String> {
     let base = Scene::preset(preset).map_err(|e| e.to_string())?;
@@ -170,6 +172,14 @@ pub fn plan(
             name,
             scene: s,
         });
+    }
+    if let Some(n) = particles {
+        for j in &mut jobs {
+            j.scene.particles.count = n;
+            j.scene
+                .validate()
+                .map_err(|e| format!("--particles {n}: {e}"))?;
+        }
     }
     Ok(jobs)
 }
@@ -276,15 +286,7 @@ pub fn reproduce(
     workers: usize,
     opts: &RunOptions,
 ) -> Result<ReproduceEnd, RunError> {
-    let mut jobs = plan(preset, shapes, realizations, out).map_err(RunError::Input)?;
-    if let Some(n) = particles {
-        for j in &mut jobs {
-            j.scene.particles.count = n;
-            j.scene
-                .validate()
-                .map_err(|e| RunError::Input(format!("--particles {n}: {e}")))?;
-        }
-    }
+    let jobs = plan(preset, shapes, realizations, particles, out).map_err(RunError::Input)?;
     check_existing(preset, &jobs, out).map_err(RunError::Input)?;
     write_plan_file(preset, &jobs, out).map_err(RunError::Failed)?;
     if !opts.quiet {

@@ -103,16 +103,7 @@ fn q(p: &Path) -> String {
 /// The jobs of the sweep (with the particle override applied).
 pub fn jobs(o: &SlurmOptions, out: &Path) -> Result<Vec<Job>, String> {
     let out = &std::path::absolute(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let mut jobs = plan(&o.preset, &o.shapes, o.realizations, out)?;
-    if let Some(n) = o.particles {
-        for j in &mut jobs {
-            j.scene.particles.count = n;
-            j.scene
-                .validate()
-                .map_err(|e| format!("--particles {n}: {e}"))?;
-        }
-    }
-    Ok(jobs)
+    plan(&o.preset, &o.shapes, o.realizations, o.particles, out)
 }
 
 /// Write the sweep's files into `out` (see the module docs); the array size.
