@@ -82,8 +82,9 @@ pub struct SolverParams<S> {
     pub max_linear_correction: S,
     /// Restitution acts only on impacts faster than this (b2_velocityThreshold = 1.0).
     pub restitution_threshold: S,
-    /// Contact points are kept up to this positive separation (speculative, so resting
-    /// contacts keep their warm-start impulses). Box2D 2.x has none; 2 × slop = 0.01.
+    /// Contact points are kept up to this positive separation, as speculative constraints.
+    /// Box2D 2.x keeps none (0, the paper preset): measured against Box2D 2.3.1, a margin of
+    /// 0.01 lowers φ by 0.003–0.033 (peers/FIDELITY.md).
     pub contact_margin: S,
     /// Largest displacement of a body in one step (b2_maxTranslation = 2.0).
     pub max_translation: S,
@@ -92,6 +93,10 @@ pub struct SolverParams<S> {
     /// Solve the two normal impulses of a two-point manifold together (Box2D 2.x block
     /// solver, on by default there).
     pub block_solver: bool,
+    /// Warm-start a pair overlapping by more than 4 linear slops whose feature ids all changed
+    /// from its old points' total impulses (`Contact::inherit`). Box2D 2.x has no such rule: it
+    /// matches points by id only (off).
+    pub deep_warm_start: bool,
 }
 
 impl<S: Scalar> SolverParams<S> {
@@ -104,10 +109,11 @@ impl<S: Scalar> SolverParams<S> {
             baumgarte: S::from_f64(0.2),
             max_linear_correction: S::from_f64(0.2),
             restitution_threshold: S::ONE,
-            contact_margin: S::from_f64(0.01),
+            contact_margin: S::ZERO,
             max_translation: S::TWO,
             max_rotation: S::PI * S::HALF,
             block_solver: true,
+            deep_warm_start: true,
         }
     }
 }
@@ -123,6 +129,10 @@ pub struct RestCriterion<S> {
     pub linear: S,
     pub angular: S,
     pub duration: S,
+    /// Put the pile to sleep once it is at rest, as Box2D 2.x does with an island whose bodies
+    /// have all been slow for `duration`: every velocity is set to zero and the pile stays
+    /// frozen (steps change nothing) until the next tap wakes it.
+    pub sleep: bool,
 }
 
 impl<S: Scalar> RestCriterion<S> {
@@ -131,6 +141,7 @@ impl<S: Scalar> RestCriterion<S> {
             linear: S::from_f64(0.01),
             angular: S::from_f64(0.034_906_585_039_886_59), // 2°/s in rad/s, times r = 1
             duration: S::HALF,
+            sleep: true,
         }
     }
 }

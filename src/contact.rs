@@ -121,11 +121,10 @@ impl<S: Scalar> Contact<S> {
         self.other >= WALL_FLOOR
     }
 
-    /// Carry the accumulated impulses of `old` (the same pair last step) over to every point
-    /// whose feature id persists.
     /// Warm-start from last step's contact of the same pair: each point takes the impulses of
     /// the old point with its feature id. If no id persists and the pair is overlapping by
-    /// more than `deep`, the new points share the old points' total impulses evenly instead.
+    /// more than `deep` (when given), the new points share the old points' total impulses
+    /// evenly instead.
     ///
     /// Why the fallback: at a deep overlap between many-sided polygons several faces are
     /// within the SAT tie tolerance, so the reference and incident faces — and with them the
@@ -136,7 +135,7 @@ impl<S: Scalar> Contact<S> {
     /// deeper than 0.1 r, against 99.6–100 % of all points in a resting pile, and crept to
     /// φ ≈ 0.97). Shallow contacts keep Box2D 2.x's id-only rule; the fallback uses only the
     /// cached ids and impulses, which the checkpoint and the state hash already cover.
-    pub fn inherit(&mut self, old: &Contact<S>, deep: S) {
+    pub fn inherit(&mut self, old: &Contact<S>, deep: Option<S>) {
         let mut matched = false;
         let mut deepest = S::ZERO;
         for p in &mut self.points[..self.count as usize] {
@@ -150,6 +149,7 @@ impl<S: Scalar> Contact<S> {
                 matched = true;
             }
         }
+        let Some(deep) = deep else { return };
         if matched || deepest >= -deep || old.count == 0 {
             return;
         }
@@ -170,9 +170,9 @@ impl<S: Scalar> Contact<S> {
 }
 
 /// Match `new` (sorted by key) against `old` (sorted by key), warm-starting every persisting
-/// point (see `Contact::inherit`; `deep` is its overlap threshold). A linear merge:
-/// O(|new| + |old|), independent of any hashing.
-pub fn carry_over<S: Scalar>(new: &mut [Contact<S>], old: &[Contact<S>], deep: S) {
+/// point (see `Contact::inherit`; `deep` is its overlap threshold, `None` for id-only
+/// matching). A linear merge: O(|new| + |old|), independent of any hashing.
+pub fn carry_over<S: Scalar>(new: &mut [Contact<S>], old: &[Contact<S>], deep: Option<S>) {
     let mut j = 0;
     for c in new.iter_mut() {
         let k = c.key();
@@ -217,7 +217,7 @@ mod tests {
     fn a_persisting_id_keeps_its_own_impulses() {
         let old = contact(&[1, 2], -0.3, &[(0.5, 0.125), (0.25, -0.125)]);
         let mut new = contact(&[2, 7], -0.3, &[]);
-        new.inherit(&old, Fx::from_f64(0.02));
+        new.inherit(&old, Some(Fx::from_f64(0.02)));
         assert_eq!(impulses(&new), vec![(0.25, -0.125), (0.0, 0.0)]);
     }
 
@@ -225,18 +225,29 @@ mod tests {
     fn a_deep_pair_whose_ids_all_changed_shares_the_old_total() {
         let old = contact(&[1, 2], -0.3, &[(0.5, 0.125), (0.25, -0.0625)]);
         let mut two = contact(&[5, 6], -0.3, &[]);
-        two.inherit(&old, Fx::from_f64(0.02));
+        two.inherit(&old, Some(Fx::from_f64(0.02)));
         assert_eq!(impulses(&two), vec![(0.375, 0.03125), (0.375, 0.03125)]);
         let mut one = contact(&[9], -0.3, &[]);
-        one.inherit(&old, Fx::from_f64(0.02));
+        one.inherit(&old, Some(Fx::from_f64(0.02)));
         assert_eq!(impulses(&one), vec![(0.75, 0.0625)]);
+    }
+
+    #[test]
+    fn without_the_deep_rule_a_deep_pair_whose_ids_changed_starts_cold() {
+        let old = contact(&[1, 2], -0.3, &[(0.5, 0.125), (0.25, -0.0625)]);
+        let mut new = contact(&[5, 6], -0.3, &[]);
+        new.inherit(&old, None);
+        assert_eq!(impulses(&new), vec![(0.0, 0.0), (0.0, 0.0)]);
+        let mut kept = contact(&[2, 6], -0.3, &[]);
+        kept.inherit(&old, None);
+        assert_eq!(impulses(&kept), vec![(0.25, -0.0625), (0.0, 0.0)]);
     }
 
     #[test]
     fn a_shallow_pair_whose_ids_changed_starts_cold_as_in_box2d() {
         let old = contact(&[1, 2], -0.01, &[(0.5, 0.125), (0.25, -0.0625)]);
         let mut new = contact(&[5, 6], -0.01, &[]);
-        new.inherit(&old, Fx::from_f64(0.02));
+        new.inherit(&old, Some(Fx::from_f64(0.02)));
         assert_eq!(impulses(&new), vec![(0.0, 0.0), (0.0, 0.0)]);
     }
 }

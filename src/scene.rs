@@ -167,6 +167,7 @@ pub struct SolverSection {
     pub max_translation: f64,
     pub max_rotation: f64,
     pub block_solver: bool,
+    pub deep_warm_start: bool,
 }
 
 impl Default for SolverSection {
@@ -179,10 +180,11 @@ impl Default for SolverSection {
             baumgarte: 0.2,
             max_linear_correction: 0.2,
             restitution_threshold: 1.0,
-            contact_margin: 0.01,
+            contact_margin: 0.0,
             max_translation: 2.0,
             max_rotation: core::f64::consts::FRAC_PI_2,
             block_solver: true,
+            deep_warm_start: true,
         }
     }
 }
@@ -193,6 +195,7 @@ pub struct RestSection {
     pub linear: f64,
     pub angular: f64,
     pub duration: f64,
+    pub sleep: bool,
 }
 
 impl Default for RestSection {
@@ -201,6 +204,7 @@ impl Default for RestSection {
             linear: 0.01,
             angular: 0.034_906_585_039_886_59,
             duration: 0.5,
+            sleep: true,
         }
     }
 }
@@ -569,6 +573,7 @@ impl Scene {
             max_translation: f(s.max_translation),
             max_rotation: f(s.max_rotation),
             block_solver: s.block_solver,
+            deep_warm_start: s.deep_warm_start,
         };
         let radius = f(self.particles.radius);
         let max_gamma = S::from_f64(self.schedule().max_gamma().to_f64());
@@ -584,6 +589,7 @@ impl Scene {
                 linear: f(self.rest.linear),
                 angular: f(self.rest.angular),
                 duration: f(self.rest.duration),
+                sleep: self.rest.sleep,
             },
             bounds: Bounds::derive(gravity, container.height, max_gamma, radius, radius),
             density: f(self.particles.density),

@@ -29,9 +29,14 @@
 //!
 //! # Departures from Box2D 2.x (all measured against closed forms in `tests/`)
 //!
-//! - Points with a positive separation up to the contact margin are *speculative*: they push
-//!   only if the bodies would close the gap within the step (target velocity −s/δt), so resting
-//!   contacts keep their ids and impulses through jitter without becoming sticky.
+//! - Optionally (`contact_margin` > 0; the paper preset has 0, as Box2D 2.x), points with a
+//!   positive separation up to the margin are *speculative*: they push only if the bodies would
+//!   close the gap within the step (target velocity −s/δt). Measured against Box2D 2.3.1 they
+//!   lower φ by up to 0.03 — friction acts across the gap, so grains catch each other early
+//!   (peers/FIDELITY.md).
+//! - Optionally (`deep_warm_start`, on in the paper preset), a pair deeper than 4 slops whose
+//!   feature ids all changed inherits its old impulses (`Contact::inherit`); Box2D 2.x matches
+//!   by id only.
 //! - The position solver re-evaluates separations from the anchors rotated by each body's
 //!   rotation since the start of the step, with the normal fixed (as Box2D v3 does), instead of
 //!   re-deriving a manifold from local points; and it uses the normal mass computed at the

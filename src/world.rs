@@ -9,6 +9,11 @@
 //! → position sweeps (stop early within 3 slops) → commit poses → bounds check → rest check
 //! ```
 //!
+//! At rest the pile is put to sleep, as Box2D 2.x puts an island to sleep (with sleeping on,
+//! the paper preset's default): velocities are zeroed and later steps change nothing until a
+//! tap wakes it. Box2D's kinematic box joins every island it touches, so a resting pile is one
+//! island, and "asleep" is derived from the rest counter the state already holds.
+//!
 //! Solver arrays have one entry more than there are particles: the box, with zero inverse
 //! mass and inertia, the walls' velocity, and the middle of its floor as its centre, so
 //! particle–wall contacts run through exactly the same code as particle pairs.
@@ -300,8 +305,15 @@ impl<S: Scalar> World<S> {
         steps.clamp(1, u32::MAX as i64) as u32
     }
 
-    /// Advance by one time step.
+    /// Advance by one time step. A sleeping pile (see [`RestCriterion::sleep`]) does not move:
+    /// only the step counter advances.
+    ///
+    /// [`RestCriterion::sleep`]: crate::config::RestCriterion::sleep
     pub fn step(&mut self) -> Result<(), StepError> {
+        if self.is_asleep() {
+            self.step += 1;
+            return Ok(());
+        }
         let n = self.n;
         let params = self.config.solver;
         let (dt, inv_dt) = (params.dt, self.inv_dt);
@@ -442,7 +454,8 @@ impl<S: Scalar> World<S> {
             }
         }
         // Deeper than 4 linear slops: beyond the overlaps of a resting pile (≤ 0.012 r).
-        let deep = self.config.solver.linear_slop * S::from_int(4);
+        let deep = (self.config.solver.deep_warm_start)
+            .then(|| self.config.solver.linear_slop * S::from_int(4));
         contact::carry_over(&mut sc.next, &self.contacts, deep);
         core::mem::swap(&mut self.contacts, &mut sc.next);
     }
@@ -518,6 +531,11 @@ impl<S: Scalar> World<S> {
         } else {
             0
         };
+        if self.is_asleep() {
+            // Box2D 2.x's b2Body::SetAwake(false): a body put to sleep loses its velocity.
+            self.vel[..self.n].fill(Vec2::ZERO);
+            self.angvel[..self.n].fill(S::ZERO);
+        }
     }
 
     /// Tap: launch the box (resting on its base) with upward velocity `v0`.
@@ -529,6 +547,12 @@ impl<S: Scalar> World<S> {
     /// The box is on its base and every particle has been quiet for the rest duration.
     pub fn is_at_rest(&self) -> bool {
         self.container.phase == BoxPhase::Rest && self.quiet_steps >= self.rest_steps
+    }
+
+    /// At rest with sleeping on: frozen until the next tap. Derived from the rest counter, so
+    /// the state hash and the checkpoint cover it without a field of its own.
+    pub fn is_asleep(&self) -> bool {
+        self.config.rest.sleep && self.is_at_rest()
     }
 
     // --- read access -------------------------------------------------------------------------

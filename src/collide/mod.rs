@@ -14,9 +14,9 @@
 //!   next while the same features stay in touch, so the solver can carry the impulse it found
 //!   last step to this step (*warm starting*).
 //!
-//! Points are reported up to a `margin` of positive separation, so shapes resting on each
-//! other keep their contact (and their warm-start impulses) through the small jitter of a
-//! resting pile; the solver treats a positive separation as a speculative constraint.
+//! Points are reported up to a `margin` of positive separation (0 in the paper preset: Box2D
+//! 2.x reports only touching points); the solver treats a positive separation as a
+//! speculative constraint.
 //!
 //! # Files
 //!
