@@ -8,8 +8,11 @@
 //! start, the 20 velocity sweeps could not rebuild the impulse of the 40-layer column each
 //! step, and the pile sank into itself: φ 0.967 with overlaps up to 0.7 r, and the tap hit the
 //! 20 000-step cap (and so did every later tap). `Contact::inherit` now hands a deep pair whose
-//! ids all changed the old points' total impulses. Measured after the fix: the four taps settle
-//! in 1709–1833 steps at φ 0.772–0.785.
+//! ids all changed the old points' total impulses (`solver.deep_warm_start`, on in the
+//! presets). Measured after the fix: the four taps settled in 1709–1833 steps at φ 0.772–0.785;
+//! with the paper preset as it is since the fidelity comparison (no speculative points,
+//! sleeping), in 1632–1842 steps at φ 0.781–0.803, deepest overlap ≤ 0.0091 r. Box2D 2.3.1 on
+//! the same placement: 1428–1816 steps, φ 0.769–0.820, ≤ 0.010 r (peers/FIDELITY.md).
 #![allow(clippy::float_arithmetic)]
 
 use polytap::measure;
@@ -33,6 +36,10 @@ fn a_hard_landing_does_not_collapse_the_pile() {
         let o = tap(&mut w, Fx::from_int(12), 20_000, None).unwrap();
         let phi = measure::packing_fraction(&w).phi;
         let overlap = measure::penetration(&w).max;
+        println!(
+            "tap {t}: {} steps, settled {}, φ {phi:.4}, deepest overlap {overlap:.4} r",
+            o.steps, o.settled
+        );
         assert!(
             o.settled,
             "tap {t} hit the step cap (φ {phi:.4}, overlap {overlap:.3} r)"
