@@ -95,7 +95,8 @@ pub struct SolverParams<S> {
     pub block_solver: bool,
     /// Warm-start a pair overlapping by more than 4 linear slops whose feature ids all changed
     /// from its old points' total impulses (`Contact::inherit`). Box2D 2.x has no such rule: it
-    /// matches points by id only (off).
+    /// matches points by id only (off). On lowers φ at Γ = 5 by 0.002–0.004 against Box2D
+    /// 2.3.1 (peers/FIDELITY.md).
     pub deep_warm_start: bool,
 }
 

@@ -36,7 +36,8 @@
 //!   (peers/FIDELITY.md).
 //! - Optionally (`deep_warm_start`, on in the paper preset), a pair deeper than 4 slops whose
 //!   feature ids all changed inherits its old impulses (`Contact::inherit`); Box2D 2.x matches
-//!   by id only.
+//!   by id only. Measured against Box2D 2.3.1 it lowers φ at Γ = 5 by 0.002–0.004, the one
+//!   residual of the comparison (peers/FIDELITY.md).
 //! - The position solver re-evaluates separations from the anchors rotated by each body's
 //!   rotation since the start of the step, with the normal fixed (as Box2D v3 does), instead of
 //!   re-deriving a manifold from local points; and it uses the normal mass computed at the
