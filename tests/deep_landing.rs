@@ -12,7 +12,9 @@
 //! presets). Measured after the fix: the four taps settled in 1709–1833 steps at φ 0.772–0.785;
 //! with the paper preset as it is since the fidelity comparison (no speculative points,
 //! sleeping), in 1632–1842 steps at φ 0.781–0.803, deepest overlap ≤ 0.0091 r. Box2D 2.3.1 on
-//! the same placement: 1428–1816 steps, φ 0.769–0.820, ≤ 0.010 r (peers/FIDELITY.md).
+//! the same placement: 1428–1816 steps, φ 0.769–0.820, ≤ 0.010 r. With the rule off at that
+//! preset the pile collapses again (tap 2: 0.094 r; taps 3–4 capped at φ 0.99, 0.78 r), which
+//! is why the preset keeps it (peers/FIDELITY.md, "The deep-pair rule").
 #![allow(clippy::float_arithmetic)]
 
 use polytap::measure;
