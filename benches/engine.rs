@@ -1,14 +1,17 @@
 //! Criterion benches of the engine, on the scenes the tests use (`polytap::scenes`):
 //! collide per shape pair, one world step of a settled 500-particle pile (N = 3, 6, 14, 20 and
-//! disks, in `Fx` and f64), and one complete tap at Γ = 2 and Γ = 10.
+//! disks, in `Fx` and f64, with each solver: `fixed`/`f64` the paper's Box2D 2.x, `*_soft` the
+//! soft step; sleeping off), and one complete tap of 500 pentagons at Γ = 2 and Γ = 10 with
+//! each solver.
 //!
 //! `cargo bench --bench engine`; results and how to read them: docs/performance.md.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use polytap::collide::{self, HalfPlane, Pose};
+use polytap::config::WorldConfig;
 use polytap::num::{Fx, Rot, Scalar, Vec2};
 use polytap::rng::Pcg32;
-use polytap::scenes::{paper_column, paper_shape, settle};
+use polytap::scenes::{loose_column, paper_shape, settle};
 use polytap::shape::{Shape, ShapeKind};
 use polytap::world::World;
 use std::hint::black_box;
@@ -100,8 +103,16 @@ fn collide_pairs(c: &mut Criterion) {
     g.finish();
 }
 
-fn settled<S: Scalar>(k: ShapeKind) -> World<S> {
-    let mut w = paper_column::<S>(k, 500, 1, S::from_int(15));
+/// A settled 500-particle pile of `k` with the paper's settings, or the soft step; with
+/// sleeping off, so that a step of the resting pile does the work of one (a sleeping pile's
+/// step changes nothing and costs nothing).
+fn settled<S: Scalar>(k: ShapeKind, soft: bool) -> World<S> {
+    let mut cfg = WorldConfig::<S>::paper(S::from_int(15));
+    cfg.rest.sleep = false;
+    if soft {
+        cfg.solver = cfg.solver.soft_step();
+    }
+    let mut w = loose_column(cfg, paper_shape::<S>(k).unwrap(), 500, 1).unwrap();
     settle(&mut w, 30_000).unwrap().expect("the pile settles");
     w
 }
@@ -118,14 +129,16 @@ fn world_step(c: &mut Criterion) {
     let mut g = c.benchmark_group("step_settled_500");
     g.sample_size(30);
     for (k, name) in SHAPES {
-        let mut w = settled::<Fx>(k);
-        g.bench_function(BenchmarkId::new("fixed", name), |b| {
-            b.iter(|| w.step().unwrap())
-        });
-        let mut w = settled::<f64>(k);
-        g.bench_function(BenchmarkId::new("f64", name), |b| {
-            b.iter(|| w.step().unwrap())
-        });
+        for (soft, solver) in [(false, ""), (true, "_soft")] {
+            let mut w = settled::<Fx>(k, soft);
+            g.bench_function(BenchmarkId::new(format!("fixed{solver}"), name), |b| {
+                b.iter(|| w.step().unwrap())
+            });
+            let mut w = settled::<f64>(k, soft);
+            g.bench_function(BenchmarkId::new(format!("f64{solver}"), name), |b| {
+                b.iter(|| w.step().unwrap())
+            });
+        }
     }
     g.finish();
 }
@@ -133,20 +146,29 @@ fn world_step(c: &mut Criterion) {
 fn one_tap(c: &mut Criterion) {
     let mut g = c.benchmark_group("tap_500_pentagons");
     g.sample_size(10);
-    let w0 = settled::<Fx>(ShapeKind::Polygon(5));
-    for gamma in [2, 10] {
-        g.bench_function(BenchmarkId::new("fixed", format!("gamma{gamma}")), |b| {
-            b.iter_batched(
-                || w0.clone(),
-                |mut w| {
-                    let out =
-                        polytap::protocol::tap::tap(&mut w, Fx::from_int(gamma), 20_000, None)
+    for (soft, solver) in [(false, ""), (true, "_soft")] {
+        let w0 = settled::<Fx>(ShapeKind::Polygon(5), soft);
+        for gamma in [2, 10] {
+            g.bench_function(
+                BenchmarkId::new(format!("fixed{solver}"), format!("gamma{gamma}")),
+                |b| {
+                    b.iter_batched(
+                        || w0.clone(),
+                        |mut w| {
+                            let out = polytap::protocol::tap::tap(
+                                &mut w,
+                                Fx::from_int(gamma),
+                                20_000,
+                                None,
+                            )
                             .unwrap();
-                    black_box(out)
+                            black_box(out)
+                        },
+                        criterion::BatchSize::LargeInput,
+                    )
                 },
-                criterion::BatchSize::LargeInput,
-            )
-        });
+            );
+        }
     }
     g.finish();
 }

@@ -120,6 +120,16 @@ struct ReproduceArgs {
     /// No progress output.
     #[arg(long)]
     quiet: bool,
+    /// Run nothing: print what the sweep would cost in core-hours with each contact solver,
+    /// from taps timed on its own runs (src/estimate.rs).
+    #[arg(long)]
+    estimate: bool,
+    /// With --estimate: timed taps at each sampled Γ (1 to 100).
+    #[arg(long, default_value_t = 2)]
+    estimate_taps: usize,
+    /// With --estimate: Γ values sampled along each run's schedule (1 to 100).
+    #[arg(long, default_value_t = 4)]
+    estimate_points: usize,
 }
 
 /// What a sweep runs: shared by `reproduce` and `slurm`.
@@ -536,15 +546,18 @@ fn reproduce_command(a: ReproduceArgs) -> i32 {
     let workers = a
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("runs").join(&a.preset));
+    if a.estimate {
+        return estimate_command(&a, &shapes, &out, workers);
+    }
     let opts = RunOptions {
         quiet: a.quiet,
         stop: install_stop_handler(),
         ..Default::default()
     };
-    let out = a
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("runs").join(&a.preset));
     let started = std::time::Instant::now();
     match reproduce(
         &a.preset,
@@ -576,6 +589,53 @@ fn reproduce_command(a: ReproduceArgs) -> i32 {
                 eprintln!("error: {e}");
             }
             EXIT_FAILED
+        }
+        Err(RunError::Input(m)) => fail(EXIT_USAGE, m),
+        Err(RunError::Failed(m)) => fail(EXIT_FAILED, m),
+    }
+}
+
+/// `reproduce --estimate`: time taps of every planned run with each solver; write nothing.
+fn estimate_command(
+    a: &ReproduceArgs,
+    shapes: &[crate::scene::ShapeSpec],
+    out: &std::path::Path,
+    workers: usize,
+) -> i32 {
+    use crate::estimate::{SolverChoice, estimate, table};
+    for (flag, v) in [
+        ("--estimate-taps", a.estimate_taps),
+        ("--estimate-points", a.estimate_points),
+    ] {
+        if !(1..=100).contains(&v) {
+            return fail(EXIT_USAGE, format!("{flag} {v}: allowed: 1 to 100"));
+        }
+    }
+    let jobs = match crate::reproduce::plan(
+        &a.preset,
+        shapes,
+        a.sweep.realizations,
+        a.sweep.particles,
+        out,
+    ) {
+        Ok(j) => j,
+        Err(e) => return fail(EXIT_USAGE, e),
+    };
+    let solvers = SolverChoice::both();
+    match estimate(
+        &jobs,
+        &solvers,
+        a.estimate_points,
+        a.estimate_taps,
+        workers,
+        !a.quiet,
+    ) {
+        Ok(costs) => {
+            print!(
+                "{}",
+                table(&costs, &solvers, a.estimate_points, a.estimate_taps)
+            );
+            EXIT_OK
         }
         Err(RunError::Input(m)) => fail(EXIT_USAGE, m),
         Err(RunError::Failed(m)) => fail(EXIT_FAILED, m),

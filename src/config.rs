@@ -98,6 +98,49 @@ pub struct SolverParams<S> {
     /// matches points by id only (off). On lowers φ at Γ = 5 by 0.002–0.004 against Box2D
     /// 2.3.1 (peers/FIDELITY.md).
     pub deep_warm_start: bool,
+    /// Which contact solver steps the world: Box2D 2.x's (the paper's; the default) or the
+    /// soft step of Box2D v3's lineage (`soft`).
+    pub kind: SolverKind,
+    /// The soft step's knobs (used only when `kind` is [`SolverKind::SoftStep`]).
+    pub soft: SoftStepParams<S>,
+}
+
+/// The two contact solvers (ARCHITECTURE.md, "One step, two solvers").
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Default)]
+pub enum SolverKind {
+    /// Sequential impulses with `velocity_iterations` sweeps, then `position_iterations` of
+    /// position correction: Box2D 2.x, whose numbers the paper reports (`solver.rs`).
+    #[default]
+    Box2d2x,
+    /// Box2D v3's soft step: `substeps` sub-steps of warm start, one soft solve and one relax
+    /// pass, then one restitution pass; no position correction (`soft.rs`).
+    SoftStep,
+}
+
+/// Knobs of the soft step, with Box2D v3's defaults (`b2DefaultWorldDef`) in the paper's units.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct SoftStepParams<S> {
+    /// Sub-steps per step (Box2D v3's recommended 4). Contacts are found once per step.
+    pub substeps: u32,
+    /// Contact stiffness in cycles per time unit (`contactHertz` = 30), capped at an eighth
+    /// of the sub-step rate as Box2D v3 does; contacts with the box use twice it (Box2D v3's
+    /// static softness: the box is infinitely heavy).
+    pub contact_hertz: S,
+    /// Contact damping ratio ζ (`contactDampingRatio` = 10).
+    pub damping_ratio: S,
+    /// Largest speed at which an overlap is pushed apart (`contactSpeed` = 3 r per time unit).
+    pub contact_speed: S,
+}
+
+impl<S: Scalar> SoftStepParams<S> {
+    pub fn box2d_v3() -> Self {
+        SoftStepParams {
+            substeps: 4,
+            contact_hertz: S::from_int(30),
+            damping_ratio: S::from_int(10),
+            contact_speed: S::from_int(3),
+        }
+    }
 }
 
 impl<S: Scalar> SolverParams<S> {
@@ -115,7 +158,19 @@ impl<S: Scalar> SolverParams<S> {
             max_rotation: S::PI * S::HALF,
             block_solver: true,
             deep_warm_start: true,
+            kind: SolverKind::Box2d2x,
+            soft: SoftStepParams::box2d_v3(),
         }
+    }
+
+    /// These parameters with the soft step at its defaults, and Box2D v3's speculative
+    /// distance (4 linear slops = 0.02) as the contact margin: the soft step finds contacts
+    /// once per step, so it needs points a little ahead of touching.
+    pub fn soft_step(mut self) -> Self {
+        self.kind = SolverKind::SoftStep;
+        self.soft = SoftStepParams::box2d_v3();
+        self.contact_margin = self.linear_slop * S::from_int(4);
+        self
     }
 }
 
@@ -248,6 +303,23 @@ impl<S: Scalar> WorldConfig<S> {
         ] {
             if v < z || v > S::from_int(10) {
                 return bad(name, v, "0 to 10");
+            }
+        }
+        let soft = &s.soft;
+        if soft.substeps == 0 || soft.substeps > 64 {
+            return bad(
+                "solver.substeps",
+                S::from_int(soft.substeps.min(i32::MAX as u32) as i32),
+                "1 to 64",
+            );
+        }
+        for (name, v, lo, hi) in [
+            ("solver.contact_hertz", soft.contact_hertz, z, 1000),
+            ("solver.damping_ratio", soft.damping_ratio, z, 1000),
+            ("solver.contact_speed", soft.contact_speed, z, 1000),
+        ] {
+            if v < lo || v > S::from_int(hi) {
+                return bad(name, v, "0 to 1000");
             }
         }
         if s.baumgarte < z || s.baumgarte > S::ONE {

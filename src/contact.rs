@@ -36,6 +36,10 @@ pub struct ContactPoint<S> {
     /// `r_a × n`, `r_b × n`: how a spin moves the anchors along the normal.
     pub rn_a: S,
     pub rn_b: S,
+    /// Soft step: `n · r_a`, `n · r_b` (with `rn_a`, `rn_b`, a rotated anchor's normal offset in
+    /// two products).
+    pub nr_a: S,
+    pub nr_b: S,
     /// `r_a × t`, `r_b × t`: the same along the tangent.
     pub rt_a: S,
     pub rt_b: S,
@@ -51,6 +55,10 @@ pub struct ContactPoint<S> {
     /// `separation − n·(r_b − r_a)`: with the bodies' displacements since the start of the
     /// step, gives the current separation without re-running the narrow phase.
     pub adjusted_separation: S,
+    /// Soft step: the normal impulse applied to this point during the step, warm starts
+    /// included (Box2D v3's `totalNormalImpulse`); restitution skips a point that pushed
+    /// nothing.
+    pub total_normal_impulse: S,
 }
 
 /// A touching pair.

@@ -9,6 +9,7 @@ pub mod collide;
 pub mod config;
 pub mod contact;
 pub mod container;
+pub mod estimate;
 #[doc(hidden)]
 pub mod fuzzing;
 pub mod golden;
@@ -23,6 +24,7 @@ pub mod scene;
 pub mod scenes;
 pub mod shape;
 pub mod slurm;
+pub mod soft;
 pub mod solver;
 pub mod state;
 pub mod sweep;

@@ -13,7 +13,8 @@
 #![allow(clippy::float_arithmetic)]
 
 use crate::config::{
-    Bounds, BoxSpec, Material, Materials, RestCriterion, SolverParams, WorldConfig,
+    Bounds, BoxSpec, Material, Materials, RestCriterion, SoftStepParams, SolverKind, SolverParams,
+    WorldConfig,
 };
 use crate::num::{Fx, Scalar, ScalarKind, Vec2};
 use crate::protocol::schedule::{Level, Schedule};
@@ -168,6 +169,41 @@ pub struct SolverSection {
     pub max_rotation: f64,
     pub block_solver: bool,
     pub deep_warm_start: bool,
+    /// "box2d_2x" (the paper's solver; the default, left out of a written scene) or
+    /// "soft_step" (Box2D v3's; `soft.rs`).
+    #[serde(skip_serializing_if = "is_box2d_2x")]
+    pub kind: String,
+    /// Soft step only: sub-steps per step (default 4).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub substeps: Option<i64>,
+    /// Soft step only: contact stiffness in cycles per time unit (default 30, capped at an
+    /// eighth of the sub-step rate).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contact_hertz: Option<f64>,
+    /// Soft step only: contact damping ratio (default 10).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub damping_ratio: Option<f64>,
+    /// Soft step only: largest push-out speed of an overlap (default 3).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contact_speed: Option<f64>,
+}
+
+/// The solver names a scene file accepts for `solver.kind`.
+pub const SOLVER_KINDS: [&str; 2] = ["box2d_2x", "soft_step"];
+
+fn is_box2d_2x(kind: &str) -> bool {
+    kind == SOLVER_KINDS[0]
+}
+
+impl SolverSection {
+    /// The solver this section names (validated by [`Scene::validate`]).
+    pub fn solver_kind(&self) -> SolverKind {
+        if self.kind == SOLVER_KINDS[1] {
+            SolverKind::SoftStep
+        } else {
+            SolverKind::Box2d2x
+        }
+    }
 }
 
 impl Default for SolverSection {
@@ -185,6 +221,11 @@ impl Default for SolverSection {
             max_rotation: core::f64::consts::FRAC_PI_2,
             block_solver: true,
             deep_warm_start: true,
+            kind: SOLVER_KINDS[0].into(),
+            substeps: None,
+            contact_hertz: None,
+            damping_ratio: None,
+            contact_speed: None,
         }
     }
 }
@@ -434,6 +475,47 @@ impl Scene {
                 "0 < value ≤ π",
             ));
         }
+        if !SOLVER_KINDS.contains(&s.kind.as_str()) {
+            return Err(SceneError::key(
+                "solver.kind",
+                format!("{:?}", s.kind),
+                "\"box2d_2x\" (the paper's solver) or \"soft_step\" (Box2D v3's)",
+            ));
+        }
+        if s.solver_kind() == SolverKind::Box2d2x {
+            for (key, given) in [
+                ("solver.substeps", s.substeps.is_some()),
+                ("solver.contact_hertz", s.contact_hertz.is_some()),
+                ("solver.damping_ratio", s.damping_ratio.is_some()),
+                ("solver.contact_speed", s.contact_speed.is_some()),
+            ] {
+                if given {
+                    return Err(SceneError::key(
+                        key,
+                        "is a soft-step knob, but solver.kind is \"box2d_2x\"",
+                        "set solver.kind = \"soft_step\", or remove the key",
+                    ));
+                }
+            }
+        }
+        if let Some(k) = s.substeps {
+            int_in("solver.substeps", k, 1, 64)?;
+        }
+        if let Some(f) = s.contact_hertz {
+            finite_in("solver.contact_hertz", f, 0.0, 1000.0)?;
+        }
+        if let Some(z) = s.damping_ratio {
+            finite_in("solver.damping_ratio", z, 0.0, 1000.0)?;
+        }
+        if let Some(v) = s.contact_speed {
+            if !(v.is_finite() && v > 0.0 && v <= 1000.0) {
+                return Err(SceneError::key(
+                    "solver.contact_speed",
+                    v,
+                    "0 < value ≤ 1000",
+                ));
+            }
+        }
         finite_in("rest.linear", self.rest.linear, 0.0, 1000.0)?;
         finite_in("rest.angular", self.rest.angular, 0.0, 1000.0)?;
         finite_in("rest.duration", self.rest.duration, 0.0, 1000.0)?;
@@ -574,6 +656,16 @@ impl Scene {
             max_rotation: f(s.max_rotation),
             block_solver: s.block_solver,
             deep_warm_start: s.deep_warm_start,
+            kind: s.solver_kind(),
+            soft: {
+                let d = SoftStepParams::<S>::box2d_v3();
+                SoftStepParams {
+                    substeps: s.substeps.map_or(d.substeps, |k| k.clamp(1, 64) as u32),
+                    contact_hertz: s.contact_hertz.map_or(d.contact_hertz, f),
+                    damping_ratio: s.damping_ratio.map_or(d.damping_ratio, f),
+                    contact_speed: s.contact_speed.map_or(d.contact_speed, f),
+                }
+            },
         };
         let radius = f(self.particles.radius);
         let max_gamma = S::from_f64(self.schedule().max_gamma().to_f64());

@@ -125,27 +125,34 @@ pub fn prestep<S: Scalar>(
         }
         c.solve_count = c.count;
         c.block = false;
-        if c.count == 2 && p.block_solver {
-            let (p1, p2) = (&c.points[0], &c.points[1]);
-            let k11 = ma + mb + p1.wn_a * p1.rn_a + p1.wn_b * p1.rn_b;
-            let k22 = ma + mb + p2.wn_a * p2.rn_a + p2.wn_b * p2.rn_b;
-            let k12 = ma + mb + p1.wn_a * p2.rn_a + p1.wn_b * p2.rn_b;
-            let det = k11 * k22 - k12 * k12;
-            // Box2D's condition-number guard (k_maxConditionNumber = 1000): two nearly
-            // redundant points are solved as one.
-            if k11 * k11 < S::from_int(1000) * det {
-                let inv = det.recip();
-                c.k = [k11, k12, k22];
-                c.inv_k = [k22 * inv, -(k12 * inv), -(k12 * inv), k11 * inv];
-                c.block = true;
-            } else {
-                // The second point is dropped from the velocity solve (not from position
-                // correction), with its impulses, as in Box2D.
-                c.solve_count = 1;
-                c.points[1].normal_impulse = S::ZERO;
-                c.points[1].tangent_impulse = S::ZERO;
-            }
+        if c.count == 2 && p.block_solver && !prepare_block(c, ma, mb) {
+            // The second point is dropped from the velocity solve (not from position
+            // correction), with its impulses, as in Box2D.
+            c.solve_count = 1;
+            c.points[1].normal_impulse = S::ZERO;
+            c.points[1].tangent_impulse = S::ZERO;
         }
+    }
+}
+
+/// The two-point block solver's matrices `K = [[k11, k12], [k12, k22]]` and `K⁻¹` for a
+/// contact whose per-point factors are prepared; sets `c.block` and returns true, or returns
+/// false when the two points are nearly redundant (Box2D's condition-number guard,
+/// k_maxConditionNumber = 1000: `k11² ≥ 1000 det K`). One division.
+pub(crate) fn prepare_block<S: Scalar>(c: &mut Contact<S>, ma: S, mb: S) -> bool {
+    let (p1, p2) = (&c.points[0], &c.points[1]);
+    let k11 = ma + mb + p1.wn_a * p1.rn_a + p1.wn_b * p1.rn_b;
+    let k22 = ma + mb + p2.wn_a * p2.rn_a + p2.wn_b * p2.rn_b;
+    let k12 = ma + mb + p1.wn_a * p2.rn_a + p1.wn_b * p2.rn_b;
+    let det = k11 * k22 - k12 * k12;
+    if k11 * k11 < S::from_int(1000) * det {
+        let inv = det.recip();
+        c.k = [k11, k12, k22];
+        c.inv_k = [k22 * inv, -(k12 * inv), -(k12 * inv), k11 * inv];
+        c.block = true;
+        true
+    } else {
+        false
     }
 }
 
@@ -225,7 +232,8 @@ pub fn solve_velocity<S: Scalar>(contacts: &mut [Contact<S>], bodies: &mut Bodie
                 wb += cp.wn_b * lambda;
             }
         } else {
-            block_solve(c, &mut va, &mut vb, &mut wa, &mut wb);
+            let bias = [c.points[0].velocity_bias, c.points[1].velocity_bias];
+            block_solve(c, bias, &mut va, &mut vb, &mut wa, &mut wb);
         }
 
         bodies.vel[a] = va;
@@ -235,11 +243,12 @@ pub fn solve_velocity<S: Scalar>(contacts: &mut [Contact<S>], bodies: &mut Bodie
     }
 }
 
-/// The two-point normal LCP of Box2D 2.x (see `solve_velocity`). `λ = (λ1, λ2)` are the
-/// accumulated normal impulses; the result replaces them.
+/// The two-point normal LCP of Box2D 2.x (see `solve_velocity`) for target normal velocities
+/// `bias`. `λ = (λ1, λ2)` are the accumulated normal impulses; the result replaces them.
 #[inline]
-fn block_solve<S: Scalar>(
+pub(crate) fn block_solve<S: Scalar>(
     c: &mut Contact<S>,
+    bias: [S; 2],
     va: &mut Vec2<S>,
     vb: &mut Vec2<S>,
     wa: &mut S,
@@ -255,8 +264,8 @@ fn block_solve<S: Scalar>(
     let [k11, k12, k22] = c.k;
     let [i11, i12, i21, i22] = c.inv_k;
     // b' = vn − bias − K·a
-    let bx = vn1 - p1.velocity_bias - (k11 * a1 + k12 * a2);
-    let by = vn2 - p2.velocity_bias - (k12 * a1 + k22 * a2);
+    let bx = vn1 - bias[0] - (k11 * a1 + k12 * a2);
+    let by = vn2 - bias[1] - (k12 * a1 + k22 * a2);
 
     let (x1, x2) = 'found: {
         // Both points active: x = −K⁻¹ b.

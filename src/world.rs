@@ -1,13 +1,21 @@
 //! `World<S>`: the particles (struct of arrays), the box, the contact cache, and `step()`.
 //!
-//! One step, in the Box2D 2.x order the paper used:
+//! One step, with either contact solver (`solver.kind`):
 //!
 //! ```text
 //! narrow phase at the current poses → match the contact cache (warm start)
-//! box: plan this step's motion (wall velocity)     particles: v += g·δt
-//! pre-step → warm start → velocity sweeps → integrate (symplectic Euler)
-//! → position sweeps (stop early within 3 slops) → commit poses → bounds check → rest check
+//! box: plan this step's motion (wall velocity)
+//! Box2D 2.x (solver.rs, the paper's):            soft step (soft.rs, Box2D v3's):
+//!   v += g·δt                                      pre-step at the starting velocities
+//!   pre-step → warm start → velocity sweeps        substeps × [ v += g·h → warm start
+//!   → integrate (symplectic Euler)                   → soft solve → integrate (dp, dq)
+//!   → position sweeps (stop within 3 slops)          → relax ]  → restitution
+//! → commit poses → bounds check → rest check
 //! ```
+//!
+//! Both solvers read and write the same persistent contact cache (keys, feature ids, the two
+//! impulses per point: what the state hash and the checkpoint cover) and leave each body's
+//! displacement and rotation for the step in the scratch, which the commit applies.
 //!
 //! At rest the pile is put to sleep, as Box2D 2.x puts an island to sleep (with sleeping on,
 //! the paper preset's default): velocities are zeroed and later steps change nothing until a
@@ -23,11 +31,12 @@
 
 use crate::broadphase::SweepAndPrune;
 use crate::collide::{self, Pose};
-use crate::config::{ConfigError, WorldConfig};
+use crate::config::{ConfigError, SolverKind, WorldConfig};
 use crate::contact::{self, Contact, WALL_FLOOR};
-use crate::container::{BoxPhase, Container};
+use crate::container::{BoxMotion, BoxPhase, Container};
 use crate::num::{Rot, Scalar, Vec2};
 use crate::shape::Shape;
+use crate::soft::{self, SoftStep};
 use crate::solver::{self, Bodies};
 use core::fmt;
 
@@ -179,6 +188,10 @@ struct Scratch<S> {
     next: Vec<Contact<S>>,
     dp: Vec<Vec2<S>>,
     dq: Vec<Rot<S>>,
+    /// Soft step: the colouring's per-body masks, per-contact colours and solve order.
+    masks: Vec<u64>,
+    colours: Vec<u8>,
+    order: Vec<u32>,
 }
 
 /// The simulated system: particles in a box. See the module docs.
@@ -206,6 +219,8 @@ pub struct World<S: Scalar> {
     quiet_steps: u32,
     rest_steps: u32,
     inv_dt: S,
+    /// The soft step's sub-step constants (unused by the 2.x solver).
+    soft: SoftStep<S>,
     scratch: Scratch<S>,
 }
 
@@ -254,6 +269,7 @@ impl<S: Scalar> World<S> {
             quiet_steps: 0,
             rest_steps: 0,
             inv_dt: config.solver.dt.recip(),
+            soft: SoftStep::new(&config.solver.soft, config.solver.dt),
             scratch: Scratch::default(),
             shapes,
         };
@@ -325,11 +341,37 @@ impl<S: Scalar> World<S> {
         let motion = self.container.plan(gravity.y, dt, inv_dt);
         self.vel[n] = Vec2::new(S::ZERO, motion.velocity);
         self.angvel[n] = S::ZERO;
-        let gdt = gravity.scale(dt);
+
+        match params.kind {
+            SolverKind::Box2d2x => self.solve_box2d_2x(&motion),
+            SolverKind::SoftStep => self.solve_soft_step(&motion),
+        }
+
+        let sc = &mut self.scratch;
+        for i in 0..n {
+            self.pos[i] += sc.dp[i];
+            self.rot[i] = sc.dq[i].compose(self.rot[i]).renormalized();
+        }
+        self.container.apply(&motion, gravity.y, dt);
+        self.pos[n] = self.container.reference_point();
+        self.vel[n] = Vec2::new(S::ZERO, self.container.vy);
+        self.step += 1;
+
+        self.check_bounds()?;
+        self.update_rest();
+        Ok(())
+    }
+
+    /// Box2D 2.x: gravity, pre-step, warm start, velocity sweeps, integration, position
+    /// sweeps. Leaves each body's displacement and rotation for the step in the scratch.
+    fn solve_box2d_2x(&mut self, motion: &BoxMotion<S>) {
+        let n = self.n;
+        let params = self.config.solver;
+        let (dt, inv_dt) = (params.dt, self.inv_dt);
+        let gdt = self.config.gravity.scale(dt);
         for v in &mut self.vel[..n] {
             *v += gdt;
         }
-
         {
             let mut bodies = Bodies {
                 vel: &mut self.vel,
@@ -392,19 +434,87 @@ impl<S: Scalar> World<S> {
                 break;
             }
         }
+    }
 
-        for i in 0..n {
-            self.pos[i] += sc.dp[i];
-            self.rot[i] = sc.dq[i].compose(self.rot[i]).renormalized();
+    /// The soft step (`soft.rs`): pre-step at the step's starting velocities, then per
+    /// sub-step gravity, warm start, soft solve, position integration and relax; then
+    /// restitution. Leaves each body's displacement and rotation for the step in the scratch
+    /// (the box's: the planned motion, exactly).
+    ///
+    /// Speeds are capped per sub-step as Box2D v3 caps them: |v| by `max_translation / δt`
+    /// (a rare path with one square root and division), |ω| by `max_rotation / δt`.
+    fn solve_soft_step(&mut self, motion: &BoxMotion<S>) {
+        let n = self.n;
+        let params = self.config.solver;
+        let k = self.soft;
+        let h = k.h;
+        let gh = self.config.gravity.scale(h);
+        let max_v = params.max_translation * self.inv_dt;
+        let max_v2 = max_v * max_v;
+        let max_w = params.max_rotation * self.inv_dt;
+        let box_dy = motion.velocity * h;
+        let sc = &mut self.scratch;
+        sc.dp.clear();
+        sc.dp.resize(n + 1, Vec2::ZERO);
+        sc.dq.clear();
+        sc.dq.resize(n + 1, Rot::IDENTITY);
+        let mut bodies = Bodies {
+            vel: &mut self.vel,
+            angvel: &mut self.angvel,
+            inv_mass: &self.inv_mass,
+            inv_inertia: &self.inv_inertia,
+        };
+        soft::prestep(&mut self.contacts, &self.pos, &bodies, params.block_solver);
+        soft::colour(
+            &self.contacts,
+            n,
+            &mut sc.masks,
+            &mut sc.colours,
+            &mut sc.order,
+        );
+        let order = &sc.order;
+        for _ in 0..k.substeps {
+            for v in &mut bodies.vel[..n] {
+                *v += gh;
+            }
+            soft::warm_start(&mut self.contacts, order, &mut bodies);
+            soft::solve(
+                &mut self.contacts,
+                order,
+                &mut bodies,
+                &sc.dp,
+                &sc.dq,
+                &k,
+                false,
+            );
+            for i in 0..n {
+                let mut v = bodies.vel[i];
+                if v.max_abs() > max_v || v.length_squared() > max_v2 {
+                    v = v.scale(max_v.divide(v.length()));
+                    bodies.vel[i] = v;
+                }
+                let w = bodies.angvel[i].clamp(-max_w, max_w);
+                bodies.angvel[i] = w;
+                sc.dp[i] += v.scale(h);
+                sc.dq[i] = sc.dq[i].nudge(w * h).renormalized();
+            }
+            sc.dp[n].y += box_dy;
+            soft::solve(
+                &mut self.contacts,
+                order,
+                &mut bodies,
+                &sc.dp,
+                &sc.dq,
+                &k,
+                true,
+            );
         }
-        self.container.apply(&motion, gravity.y, dt);
-        self.pos[n] = self.container.reference_point();
-        self.vel[n] = Vec2::new(S::ZERO, self.container.vy);
-        self.step += 1;
-
-        self.check_bounds()?;
-        self.update_rest();
-        Ok(())
+        soft::restitution(
+            &mut self.contacts,
+            &mut bodies,
+            params.restitution_threshold,
+        );
+        sc.dp[n] = Vec2::new(S::ZERO, motion.y_end - self.container.y);
     }
 
     /// Build this step's contact list (sorted by key) and warm-start it from the last one.

@@ -289,6 +289,48 @@ fn every_bad_input_exits_2_with_a_message_naming_the_problem() {
         (
             vec![
                 "--scene".into(),
+                edit("kind = \"box2d_2x\"", "kind = \"pgs\"")
+                    .display()
+                    .to_string(),
+            ],
+            "solver.kind",
+        ),
+        (
+            vec![
+                "--scene".into(),
+                edit(
+                    "dt = 0.035355339059327376",
+                    "dt = 0.035355339059327376\nsubsteps = 4",
+                )
+                .display()
+                .to_string(),
+            ],
+            "solver.substeps: is a soft-step knob",
+        ),
+        (
+            vec![
+                "--scene".into(),
+                edit("kind = \"box2d_2x\"", "kind = \"soft_step\"\nsubsteps = 0")
+                    .display()
+                    .to_string(),
+            ],
+            "solver.substeps",
+        ),
+        (
+            vec![
+                "--scene".into(),
+                edit(
+                    "kind = \"box2d_2x\"",
+                    "kind = \"soft_step\"\ncontact_speed = 0",
+                )
+                .display()
+                .to_string(),
+            ],
+            "solver.contact_speed",
+        ),
+        (
+            vec![
+                "--scene".into(),
                 edit("dt = 0.035355339059327376", "dt = 0")
                     .display()
                     .to_string(),

@@ -10,7 +10,8 @@
 //! Blessing is explicit: `POLYTAP_BLESS=1 cargo test --profile checked --test golden_taps`
 //! (or `polytap golden --bless`) rewrites the `.hashes` files and prints which φ values moved;
 //! the commit message must say which moved, by how much, and why that is right.
-//! `pentagons_f64` is f64 and same-platform only.
+//! `pentagons_f64` and `pentagons_soft_f64` are f64 and same-platform only; `pentagons_soft`
+//! and `pentagons_soft_f64` step with the soft-step solver (`src/soft.rs`).
 
 use polytap::golden::{self, GoldenFile, GoldenOutcome};
 use polytap::scene::Scene;
@@ -37,11 +38,13 @@ fn check(name: &str) {
     }
 }
 
-const GOLDENS: [&str; 7] = [
+const GOLDENS: [&str; 9] = [
     "build_probe",
     "disks",
     "pentagons",
     "pentagons_f64",
+    "pentagons_soft",
+    "pentagons_soft_f64",
     "squares_down_up",
     "tetrakaidecagons",
     "triangles",
@@ -62,6 +65,14 @@ fn golden_pentagons() {
 #[test]
 fn golden_pentagons_f64() {
     check("pentagons_f64");
+}
+#[test]
+fn golden_pentagons_soft() {
+    check("pentagons_soft");
+}
+#[test]
+fn golden_pentagons_soft_f64() {
+    check("pentagons_soft_f64");
 }
 #[test]
 fn golden_squares_down_up() {

@@ -217,6 +217,14 @@ fn bad_reproduce_arguments_exit_2() {
         (vec!["reproduce", "--shapes", "4,hexagon"], "--shapes"),
         (vec!["reproduce", "--shapes", "2"], "--shapes"),
         (vec!["reproduce", "--jobs", "0"], "--jobs"),
+        (
+            vec!["reproduce", "--estimate", "--estimate-taps", "0"],
+            "--estimate-taps",
+        ),
+        (
+            vec!["reproduce", "--estimate", "--estimate-points", "101"],
+            "--estimate-points",
+        ),
     ] {
         let o = bin()
             .args(&args)
@@ -237,6 +245,42 @@ fn bad_reproduce_arguments_exit_2() {
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn estimate_prints_the_cost_of_every_run_for_both_solvers_and_writes_nothing() {
+    let out = scratch("estimate");
+    let o = bin()
+        .args(ARGS)
+        .args([
+            "--estimate",
+            "--estimate-taps",
+            "1",
+            "--estimate-points",
+            "2",
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        text.contains("box2d_2x core-hours") && text.contains("soft_step core-hours"),
+        "{text}"
+    );
+    for run in ["n05", "n14", "disk", "n14-fine-1", "**total**"] {
+        let row = text
+            .lines()
+            .find(|l| l.starts_with(&format!("| {run} |")))
+            .unwrap_or_else(|| panic!("no row for {run}: {text}"));
+        // | run | taps | ms ± err | core-h | ms ± err | core-h |  (the total row: taps, two totals)
+        let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+        let taps: u64 = cells[2].parse().unwrap();
+        assert!(taps > 0, "{row}");
+    }
+    assert!(!out.exists(), "--estimate wrote {}", out.display());
 }
 
 #[test]

@@ -1,7 +1,8 @@
 //! Contract: a sweep of several independent runs writes byte-identical outputs with 1 worker
 //! thread and with 2 (parallelism is only across runs; each run is single-threaded and a pure
 //! function of its scene). Compared: taps.csv, levels.csv, scene.toml and checkpoint.bin of
-//! every run; run.json differs by design (wall times) and is excluded.
+//! every run; run.json differs by design (wall times) and is excluded. One run (hexagons) uses
+//! the soft-step solver.
 
 use polytap::run::RunOptions;
 use polytap::scene::{Scene, ShapeSpec};
@@ -27,6 +28,11 @@ fn jobs(root: &Path) -> Vec<Job> {
             s.protocol.average_last = 2;
             s.protocol.ramp = None;
             s.protocol.levels = Some(vec![4.0, 2.0]);
+            if i == 1 {
+                // One run with the soft-step solver.
+                s.solver.kind = "soft_step".into();
+                s.solver.contact_margin = 0.02;
+            }
             Job {
                 name: format!("run{i}"),
                 scene: s,

@@ -1,0 +1,239 @@
+//! Contract: the soft-step solver (`solver.kind = "soft_step"`, `src/soft.rs`) against closed
+//! forms and in a pile — free fall is sub-stepped symplectic Euler to the bit in `Fx` (and to
+//! rounding in f64); an impact above the restitution threshold rebounds at ε times the approach
+//! speed, one below it does not rebound; a square on an incline sticks when tan θ < μ and slides
+//! with a = g(sin θ − μ cos θ) when tan θ > μ; a 500-particle pile comes to rest with bounded
+//! overlap and sleeps.
+#![allow(clippy::float_arithmetic)]
+
+use polytap::collide::Pose;
+use polytap::config::{Bounds, Material, WorldConfig};
+use polytap::measure;
+use polytap::num::{Fx, Rot, Scalar, Vec2};
+use polytap::scenes::{loose_column, paper_shape, settle};
+use polytap::shape::{Shape, ShapeKind};
+use polytap::world::{BodyInit, World};
+
+fn soft<S: Scalar>() -> WorldConfig<S> {
+    let mut c = WorldConfig::<S>::paper(S::from_int(15));
+    c.solver = c.solver.soft_step();
+    c
+}
+
+fn one_body<S: Scalar>(
+    config: WorldConfig<S>,
+    shape: Shape<S>,
+    p: Vec2<S>,
+    v: Vec2<S>,
+) -> World<S> {
+    let b = BodyInit {
+        shape: 0,
+        pose: Pose::new(p, Rot::IDENTITY),
+        vel: v,
+        angvel: S::ZERO,
+    };
+    World::new(config, vec![shape], &[b]).unwrap()
+}
+
+#[test]
+fn free_fall_is_substepped_symplectic_euler_to_the_bit_in_fixed_point() {
+    let config = soft::<Fx>();
+    let k = config.solver.soft.substeps;
+    // The sub-step length, as the world computes it once (set-up division).
+    let h = config.solver.dt.divide(Fx::from_int(k as i32));
+    let hb = h.to_bits() as i128;
+    let shape = paper_shape::<Fx>(ShapeKind::Polygon(5)).unwrap();
+    let (x0, y0, v0) = (Fx::from_num(12.4), Fx::from_num(1500), Fx::from_num(3.25));
+    let mut w = one_body(config, shape, Vec2::new(x0, y0), Vec2::new(Fx::ZERO, v0));
+    // Per sub-step: v += g·h (g = −1: exactly −h), then y += floor(v·h / 2^32).
+    let (mut v, mut y) = (v0.to_bits() as i128, y0.to_bits() as i128);
+    for step in 1..=1000 {
+        w.step().unwrap();
+        for _ in 0..k {
+            v -= hb;
+            y += (v * hb) >> 32;
+        }
+        assert_eq!(
+            w.velocities()[0].y.to_bits() as i128,
+            v,
+            "velocity, step {step}"
+        );
+        assert_eq!(
+            w.positions()[0].y.to_bits() as i128,
+            y,
+            "height, step {step}"
+        );
+        assert_eq!(w.positions()[0].x, x0);
+        assert_eq!(w.rotations()[0], Rot::IDENTITY);
+    }
+}
+
+#[test]
+fn free_fall_matches_the_closed_form_to_rounding_in_f64() {
+    let config = soft::<f64>();
+    let h = config.solver.dt / config.solver.soft.substeps as f64;
+    let shape = paper_shape::<f64>(ShapeKind::Disk).unwrap();
+    let (y0, v0) = (1500.0, 3.25);
+    let mut w = one_body(config, shape, Vec2::new(12.4, y0), Vec2::new(0.0, v0));
+    for n in 1..=1000u32 {
+        w.step().unwrap();
+        // m sub-steps: v_m = v0 − m h;  y_m = y0 + m v0 h − h² m(m+1)/2.
+        let m = (n * config.solver.soft.substeps) as f64;
+        let v = v0 - m * h;
+        let y = y0 + m * v0 * h - h * h * m * (m + 1.0) / 2.0;
+        assert!(
+            (w.velocities()[0].y - v).abs() < 1e-12 * m,
+            "velocity, step {n}"
+        );
+        assert!(
+            (w.positions()[0].y - y).abs() < 1e-11 * y0,
+            "height, step {n}"
+        );
+    }
+}
+
+/// Drop `kind` from rest with its lowest point `drop` above the floor; the fastest downward
+/// speed before the first impact and the fastest upward speed after it.
+fn drop_test(kind: ShapeKind, drop: f64) -> (f64, f64) {
+    let config = soft::<Fx>();
+    let shape = paper_shape::<Fx>(kind).unwrap();
+    let lowest = shape.inradius() + shape.skin() + config.container.wall_skin;
+    let y0 = lowest + Fx::from_num(drop);
+    let mut w = one_body(config, shape, Vec2::new(Fx::from_num(12.4), y0), Vec2::ZERO);
+    let (mut down, mut up, mut hit) = (0.0f64, 0.0f64, false);
+    for _ in 0..4000 {
+        w.step().unwrap();
+        let vy = w.velocities()[0].y.to_f64();
+        if !hit {
+            if vy < 0.0 {
+                down = down.max(-vy);
+            } else if down > 0.0 {
+                hit = true;
+            }
+        }
+        if hit {
+            up = up.max(vy);
+            if vy < 0.0 {
+                break;
+            }
+        }
+    }
+    (down, up)
+}
+
+#[test]
+fn impact_above_the_threshold_rebounds_at_epsilon() {
+    // Impact speed √(2·12.5) = 5, five times the restitution threshold.
+    for kind in [
+        ShapeKind::Disk,
+        ShapeKind::Polygon(4),
+        ShapeKind::Polygon(6),
+    ] {
+        let (down, up) = drop_test(kind, 12.5);
+        let ratio = up / down;
+        println!("{kind}: approach {down:.4}, rebound {up:.5}, ratio {ratio:.5}");
+        assert!(down > 4.9, "{kind}: approach {down}");
+        assert!(
+            (ratio / 0.058 - 1.0).abs() < 0.10,
+            "{kind}: rebound ratio {ratio} (ε = 0.058; approach {down}, rebound {up})"
+        );
+    }
+}
+
+#[test]
+fn impact_below_the_threshold_does_not_rebound() {
+    // Impact speed √(2·0.2) ≈ 0.63 < 1.
+    for kind in [
+        ShapeKind::Disk,
+        ShapeKind::Polygon(4),
+        ShapeKind::Polygon(6),
+    ] {
+        let (down, up) = drop_test(kind, 0.2);
+        println!("{kind}: approach {down:.4}, rebound {up:.3e}");
+        assert!(down > 0.6 && down < 1.0, "{kind}: approach {down}");
+        assert!(up < 1e-3, "{kind}: rebound {up} from an approach of {down}");
+    }
+}
+
+/// A square resting on the floor of a wide box under gravity tilted by θ (tan θ given),
+/// particle–floor friction μ = 0.5; x(t) every step.
+fn incline(tan_theta: f64, steps: usize) -> (Vec<f64>, f64) {
+    let mut config = soft::<Fx>();
+    config.materials.particle_wall = Material {
+        friction: Fx::from_num(0.5),
+        restitution: Fx::from_num(0.058),
+    };
+    config.container.width = Fx::from_num(200);
+    let cos = 1.0 / (1.0 + tan_theta * tan_theta).sqrt();
+    let sin = tan_theta * cos;
+    config.gravity = Vec2::new(Fx::from_num(sin), Fx::from_num(-cos));
+    config.bounds = Bounds::derive(
+        config.gravity,
+        config.container.height,
+        Fx::ONE,
+        Fx::ONE,
+        Fx::ONE,
+    );
+    let shape = paper_shape::<Fx>(ShapeKind::Polygon(4)).unwrap();
+    let y0 = shape.inradius() + shape.skin() + config.container.wall_skin;
+    let dt = config.solver.dt.to_f64();
+    let mut w = one_body(config, shape, Vec2::new(Fx::from_num(5), y0), Vec2::ZERO);
+    let mut xs = Vec::new();
+    for _ in 0..steps {
+        w.step().unwrap();
+        xs.push(w.positions()[0].x.to_f64());
+    }
+    (xs, dt)
+}
+
+#[test]
+fn square_on_an_incline_sticks_below_the_friction_angle() {
+    let (xs, _) = incline(0.4, 2000);
+    let drift = (xs[xs.len() - 1] - 5.0).abs();
+    println!("drift over 2000 steps: {drift:.3e}");
+    assert!(drift < 1e-3, "drift {drift} with tan θ = 0.4 < μ = 0.5");
+}
+
+#[test]
+fn square_on_an_incline_slides_with_the_coulomb_acceleration() {
+    let tan_theta = 0.7;
+    let (xs, dt) = incline(tan_theta, 600);
+    let cos = 1.0 / (1.0 + tan_theta * tan_theta).sqrt();
+    let expected = tan_theta * cos - 0.5 * cos;
+    // Second differences of x over steps 100..600 (after settling): a = Δ²x / δt².
+    let (i0, i1) = (100, 599);
+    let v0 = (xs[i0 + 1] - xs[i0 - 1]) / (2.0 * dt);
+    let v1 = (xs[i1] - xs[i1 - 2]) / (2.0 * dt);
+    let a = (v1 - v0) / ((i1 - 1 - i0) as f64 * dt);
+    println!(
+        "acceleration {a:.5}, expected {expected:.5}, error {:.3}%",
+        100.0 * (a / expected - 1.0)
+    );
+    assert!(
+        (a / expected - 1.0).abs() < 0.05,
+        "acceleration {a}, expected g(sin θ − μ cos θ) = {expected}"
+    );
+}
+
+#[test]
+fn a_pile_of_500_comes_to_rest_with_bounded_overlap_and_sleeps() {
+    for kind in [ShapeKind::Polygon(5), ShapeKind::Disk] {
+        let shape = paper_shape::<Fx>(kind).unwrap();
+        let mut w = loose_column(soft::<Fx>(), shape, 500, 1).unwrap();
+        let steps = settle(&mut w, 20_000).unwrap();
+        let pen = measure::penetration(&w);
+        let phi = measure::packing_fraction(&w).phi;
+        println!(
+            "{kind}: rest after {steps:?} steps, φ {phi:.4}, overlap max {:.4} mean {:.5}",
+            pen.max, pen.mean
+        );
+        assert!(steps.is_some(), "{kind}: no rest within 20 000 steps");
+        assert!(pen.max <= 0.05, "{kind}: deepest overlap {} r", pen.max);
+        assert!(w.is_asleep());
+        let pos = w.positions().to_vec();
+        for _ in 0..100 {
+            w.step().unwrap();
+        }
+        assert_eq!(w.positions(), &pos[..]);
+    }
+}
