@@ -3,8 +3,9 @@
 //! settle, steps per tap), the physics (φ of the settled and of the tapped pile, mean and max
 //! overlap), and polytap's time per tap over each peer's as a ratio.
 
+use crate::fidelity::thread_cpu_ms;
 use polytap::collide::Pose;
-use polytap::config::WorldConfig;
+use polytap::config::{SolverKind, WorldConfig};
 use polytap::measure;
 use polytap::num::{Fx, Rot, Scalar, Vec2};
 use polytap::protocol::deposition::random_placement;
@@ -12,7 +13,6 @@ use polytap::rng::Pcg32;
 use polytap::scenes::paper_shape;
 use polytap::shape::{Shape, ShapeKind};
 use polytap::world::{BodyInit, World};
-use std::time::Instant;
 
 const N: usize = 500;
 const WIDTH: f64 = 24.8;
@@ -74,11 +74,31 @@ struct Polytap<S: Scalar> {
     label: String,
 }
 
+/// Which polytap solver a row runs.
+#[derive(Clone, Copy)]
+enum Solver {
+    /// Box2D 2.x with (velocity, position) iterations.
+    Box2d2x(u32, u32),
+    /// The soft step at its defaults (`SoftStepParams::box2d_v3`: 4 sub-steps, 30 Hz, ζ = 10,
+    /// push-out 3), with Box2D v3's speculative distance (4 linear slops) as contact margin.
+    SoftStep,
+}
+
 impl<S: Scalar> Polytap<S> {
-    fn new(kind: ShapeKind, iters: (u32, u32)) -> Self {
+    fn new(kind: ShapeKind, solver: Solver) -> Self {
         let mut cfg = WorldConfig::<S>::paper(S::from_int(15));
-        cfg.solver.velocity_iterations = iters.0;
-        cfg.solver.position_iterations = iters.1;
+        let label = match solver {
+            Solver::Box2d2x(v, p) => {
+                cfg.solver.velocity_iterations = v;
+                cfg.solver.position_iterations = p;
+                format!("polytap {} {v}/{p}", S::NAME)
+            }
+            Solver::SoftStep => {
+                cfg.solver.kind = SolverKind::SoftStep;
+                cfg.solver.contact_margin = cfg.solver.linear_slop * S::from_int(4);
+                format!("polytap {} soft step {}", S::NAME, cfg.solver.soft.substeps)
+            }
+        };
         // The peers' walls are not rounded; give polytap's none either.
         cfg.container.wall_skin = S::ZERO;
         let shape = paper_shape::<S>(kind).unwrap();
@@ -96,7 +116,7 @@ impl<S: Scalar> Polytap<S> {
             .collect();
         Polytap {
             w: World::new(cfg, vec![shape], &bodies).unwrap(),
-            label: format!("polytap {} {}/{}", S::NAME, iters.0, iters.1),
+            label,
         }
     }
 }
@@ -522,9 +542,9 @@ fn until_rest(e: &mut dyn Engine, gamma: f64) -> (usize, f64) {
                 y = next;
             }
         }
-        let t = Instant::now();
+        let t = thread_cpu_ms();
         e.step(vstep);
-        stepping += t.elapsed().as_secs_f64();
+        stepping += (thread_cpu_ms() - t) * 1e-3;
         steps += 1;
         if !flying {
             run_quiet = if quiet(&e.bodies()) { run_quiet + 1 } else { 0 };
@@ -536,58 +556,76 @@ fn until_rest(e: &mut dyn Engine, gamma: f64) -> (usize, f64) {
     (steps, stepping)
 }
 
-/// Settle the deposit, then `taps` taps at Γ = GAMMA, each until rest. Per-tap cost varies
-/// from tap to tap (the steps to come to rest do), so it is averaged over the taps.
-fn run(kind: ShapeKind, e: &mut dyn Engine, taps: usize) -> Row {
-    let (settle_steps, _) = until_rest(e, 0.0);
-    let settled = measure(kind, &e.bodies(), e.box_y());
-    let (mut steps, mut seconds) = (0, 0.0);
-    let mut tapped = Measured {
-        phi: 0.0,
-        overlap_mean: 0.0,
-        overlap_max: 0.0,
-    };
+/// Settle every engine's deposit, tap each once untimed (warm-up: caches, branch predictors,
+/// the allocator), then `taps` rounds of one tap at Γ = GAMMA per engine, each until rest.
+/// The engines take turns tap by tap, so a machine whose speed drifts (a shared host) slows
+/// them alike and the ratios stay comparable. Per-tap cost varies from tap to tap (the steps
+/// to come to rest do), so it is averaged over the taps. Time is this thread's CPU time
+/// inside `step` only.
+fn run_all(kind: ShapeKind, engines: &mut [Box<dyn Engine>], taps: usize) -> Vec<Row> {
+    let mut rows: Vec<Row> = engines
+        .iter_mut()
+        .map(|e| {
+            let (settle_steps, _) = until_rest(e.as_mut(), 0.0);
+            let settled = measure(kind, &e.bodies(), e.box_y());
+            until_rest(e.as_mut(), GAMMA);
+            Row {
+                name: e.name(),
+                settle_steps,
+                settled,
+                tap_steps: 0.0,
+                tapped: Measured {
+                    phi: 0.0,
+                    overlap_mean: 0.0,
+                    overlap_max: 0.0,
+                },
+                ms_per_step: 0.0,
+                ms_per_tap: 0.0,
+            }
+        })
+        .collect();
+    let mut steps = vec![0usize; engines.len()];
+    let mut seconds = vec![0.0f64; engines.len()];
     for _ in 0..taps {
-        let (n, s) = until_rest(e, GAMMA);
-        steps += n;
-        seconds += s;
-        let m = measure(kind, &e.bodies(), e.box_y());
-        tapped.phi += m.phi / taps as f64;
-        tapped.overlap_mean += m.overlap_mean / taps as f64;
-        tapped.overlap_max = tapped.overlap_max.max(m.overlap_max);
+        for (i, e) in engines.iter_mut().enumerate() {
+            let (n, s) = until_rest(e.as_mut(), GAMMA);
+            steps[i] += n;
+            seconds[i] += s;
+            let m = measure(kind, &e.bodies(), e.box_y());
+            let t = &mut rows[i].tapped;
+            t.phi += m.phi / taps as f64;
+            t.overlap_mean += m.overlap_mean / taps as f64;
+            t.overlap_max = t.overlap_max.max(m.overlap_max);
+        }
     }
-    Row {
-        name: e.name(),
-        settle_steps,
-        settled,
-        tap_steps: steps as f64 / taps as f64,
-        tapped,
-        ms_per_step: 1e3 * seconds / steps as f64,
-        ms_per_tap: 1e3 * seconds / taps as f64,
+    for (i, r) in rows.iter_mut().enumerate() {
+        r.tap_steps = steps[i] as f64 / taps as f64;
+        r.ms_per_step = 1e3 * seconds[i] / steps[i] as f64;
+        r.ms_per_tap = 1e3 * seconds[i] / taps as f64;
     }
+    rows
 }
 
 /// Run the bench for `shapes`, averaging `taps` taps per engine, and print the tables.
 pub fn bench(shapes: &[ShapeKind], taps: usize) {
     println!(
-        "Same scene, same run: 500 particles, {taps} taps at Γ = {GAMMA} after settling, δt = {DT:.6}. Per tap: the mean over the taps. Ratio = polytap Fx 20/20 ms per tap / engine ms per tap.\n"
+        "Same scene, same run: 500 particles, {taps} taps at Γ = {GAMMA} after settling, δt = {DT:.6}. Per tap: the mean over the taps (after one untimed warm-up tap; the engines take turns tap by tap); time is thread CPU time inside the engine's step. Ratio = polytap Fx 20/20 ms per tap / engine ms per tap.\n"
     );
     for &kind in shapes {
         let mut engines: Vec<Box<dyn Engine>> = vec![
-            Box::new(Polytap::<Fx>::new(kind, (20, 20))),
-            Box::new(Polytap::<Fx>::new(kind, (8, 3))),
-            Box::new(Polytap::<f64>::new(kind, (20, 20))),
-            Box::new(Polytap::<f64>::new(kind, (8, 3))),
+            Box::new(Polytap::<Fx>::new(kind, Solver::Box2d2x(20, 20))),
+            Box::new(Polytap::<Fx>::new(kind, Solver::Box2d2x(8, 3))),
+            Box::new(Polytap::<Fx>::new(kind, Solver::SoftStep)),
+            Box::new(Polytap::<f64>::new(kind, Solver::Box2d2x(20, 20))),
+            Box::new(Polytap::<f64>::new(kind, Solver::Box2d2x(8, 3))),
+            Box::new(Polytap::<f64>::new(kind, Solver::SoftStep)),
             Box::new(rapier::Rapier::new(kind, 4)),
             Box::new(rapier::Rapier::new(kind, 20)),
         ];
         if matches!(kind, ShapeKind::Disk | ShapeKind::Polygon(3..=8)) {
             engines.push(Box::new(box2d::Box2d::new(kind)));
         }
-        let rows: Vec<Row> = engines
-            .iter_mut()
-            .map(|e| run(kind, e.as_mut(), taps))
-            .collect();
+        let rows = run_all(kind, &mut engines, taps);
         let base = rows[0].ms_per_tap;
         println!("### {kind}\n");
         println!(

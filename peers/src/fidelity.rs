@@ -182,7 +182,7 @@ fn measured<S: Scalar>(w: &World<S>, steps: u64, settled: bool, cpu_ms: f64) -> 
 }
 
 /// CPU time of this thread, in milliseconds.
-fn thread_cpu_ms() -> f64 {
+pub(crate) fn thread_cpu_ms() -> f64 {
     let mut ts = libc::timespec {
         tv_sec: 0,
         tv_nsec: 0,
