@@ -150,44 +150,20 @@ pub fn prestep<S: Scalar>(
 ) {
     for c in contacts.iter_mut() {
         let (a, b) = (c.a as usize, c.b as usize);
-        let (ma, mb, ia, ib) = (
-            bodies.inv_mass[a],
-            bodies.inv_mass[b],
-            bodies.inv_inertia[a],
-            bodies.inv_inertia[b],
-        );
+        let (ma, mb) = (bodies.inv_mass[a], bodies.inv_mass[b]);
         let (va, vb, wa, wb) = (
             bodies.vel[a],
             bodies.vel[b],
             bodies.angvel[a],
             bodies.angvel[b],
         );
-        let n = c.normal;
-        let t = n.rperp();
-        c.n_a = n.scale(ma);
-        c.n_b = n.scale(mb);
-        c.t_a = t.scale(ma);
-        c.t_b = t.scale(mb);
+        solver::prepare_factors(c, centre, bodies);
         c.solve_count = c.count;
         c.block = false;
+        let n = c.normal;
         for cp in &mut c.points[..c.count as usize] {
-            let point = cp.r_a;
-            cp.r_a = point - centre[a];
-            cp.r_b = point - centre[b];
-            cp.rn_a = cp.r_a.cross(n);
-            cp.rn_b = cp.r_b.cross(n);
             cp.nr_a = n.dot(cp.r_a);
             cp.nr_b = n.dot(cp.r_b);
-            cp.rt_a = cp.r_a.cross(t);
-            cp.rt_b = cp.r_b.cross(t);
-            cp.wn_a = ia * cp.rn_a;
-            cp.wn_b = ib * cp.rn_b;
-            cp.wt_a = ia * cp.rt_a;
-            cp.wt_b = ib * cp.rt_b;
-            let kn = ma + mb + cp.wn_a * cp.rn_a + cp.wn_b * cp.rn_b;
-            cp.normal_mass = if kn > S::ZERO { kn.recip() } else { S::ZERO };
-            let kt = ma + mb + cp.wt_a * cp.rt_a + cp.wt_b * cp.rt_b;
-            cp.tangent_mass = if kt > S::ZERO { kt.recip() } else { S::ZERO };
             // The approach speed at the start of the step, kept for the restitution pass.
             cp.velocity_bias = n.dot(vb - va) + wb * cp.rn_b - wa * cp.rn_a;
             cp.adjusted_separation = cp.separation - (cp.nr_b - cp.nr_a);

@@ -77,41 +77,16 @@ pub fn prestep<S: Scalar>(
 ) {
     for c in contacts.iter_mut() {
         let (a, b) = (c.a as usize, c.b as usize);
-        let (ma, mb, ia, ib) = (
-            bodies.inv_mass[a],
-            bodies.inv_mass[b],
-            bodies.inv_inertia[a],
-            bodies.inv_inertia[b],
-        );
+        let (ma, mb) = (bodies.inv_mass[a], bodies.inv_mass[b]);
         let (va, vb, wa, wb) = (
             bodies.vel[a],
             bodies.vel[b],
             bodies.angvel[a],
             bodies.angvel[b],
         );
+        prepare_factors(c, centre, bodies);
         let n = c.normal;
-        let t = n.rperp();
-        c.n_a = n.scale(ma);
-        c.n_b = n.scale(mb);
-        c.t_a = t.scale(ma);
-        c.t_b = t.scale(mb);
         for cp in &mut c.points[..c.count as usize] {
-            let point = cp.r_a;
-            cp.r_a = point - centre[a];
-            cp.r_b = point - centre[b];
-            cp.rn_a = cp.r_a.cross(n);
-            cp.rn_b = cp.r_b.cross(n);
-            cp.rt_a = cp.r_a.cross(t);
-            cp.rt_b = cp.r_b.cross(t);
-            cp.wn_a = ia * cp.rn_a;
-            cp.wn_b = ib * cp.rn_b;
-            cp.wt_a = ia * cp.rt_a;
-            cp.wt_b = ib * cp.rt_b;
-            let kn = ma + mb + cp.wn_a * cp.rn_a + cp.wn_b * cp.rn_b;
-            cp.normal_mass = if kn > S::ZERO { kn.recip() } else { S::ZERO };
-            let kt = ma + mb + cp.wt_a * cp.rt_a + cp.wt_b * cp.rt_b;
-            cp.tangent_mass = if kt > S::ZERO { kt.recip() } else { S::ZERO };
-
             let v_rel = n.dot(vb - va) + wb * cp.rn_b - wa * cp.rn_a;
             let s = cp.separation;
             // Speculative points may approach until they touch at the end of the step.
@@ -132,6 +107,47 @@ pub fn prestep<S: Scalar>(
             c.points[1].normal_impulse = S::ZERO;
             c.points[1].tangent_impulse = S::ZERO;
         }
+    }
+}
+
+/// The per-step factors both solvers share (`solver.rs` and `soft.rs`): the mass-weighted
+/// directions `m⁻¹ n`, `m⁻¹ t`; per point the anchors (from the world point held in `r_a`), their
+/// cross products with n and t, the angular factors `i⁻¹ (r × n)`, `i⁻¹ (r × t)` and the two
+/// effective masses (two divisions).
+pub(crate) fn prepare_factors<S: Scalar>(
+    c: &mut Contact<S>,
+    centre: &[Vec2<S>],
+    bodies: &Bodies<S>,
+) {
+    let (a, b) = (c.a as usize, c.b as usize);
+    let (ma, mb, ia, ib) = (
+        bodies.inv_mass[a],
+        bodies.inv_mass[b],
+        bodies.inv_inertia[a],
+        bodies.inv_inertia[b],
+    );
+    let n = c.normal;
+    let t = n.rperp();
+    c.n_a = n.scale(ma);
+    c.n_b = n.scale(mb);
+    c.t_a = t.scale(ma);
+    c.t_b = t.scale(mb);
+    for cp in &mut c.points[..c.count as usize] {
+        let point = cp.r_a;
+        cp.r_a = point - centre[a];
+        cp.r_b = point - centre[b];
+        cp.rn_a = cp.r_a.cross(n);
+        cp.rn_b = cp.r_b.cross(n);
+        cp.rt_a = cp.r_a.cross(t);
+        cp.rt_b = cp.r_b.cross(t);
+        cp.wn_a = ia * cp.rn_a;
+        cp.wn_b = ib * cp.rn_b;
+        cp.wt_a = ia * cp.rt_a;
+        cp.wt_b = ib * cp.rt_b;
+        let kn = ma + mb + cp.wn_a * cp.rn_a + cp.wn_b * cp.rn_b;
+        cp.normal_mass = if kn > S::ZERO { kn.recip() } else { S::ZERO };
+        let kt = ma + mb + cp.wt_a * cp.rt_a + cp.wt_b * cp.rt_b;
+        cp.tangent_mass = if kt > S::ZERO { kt.recip() } else { S::ZERO };
     }
 }
 

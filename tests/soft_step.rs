@@ -6,33 +6,19 @@
 //! overlap and sleeps.
 #![allow(clippy::float_arithmetic)]
 
-use polytap::collide::Pose;
-use polytap::config::{Bounds, Material, WorldConfig};
+mod common;
+use common::one_body;
+
+use polytap::config::WorldConfig;
 use polytap::measure;
 use polytap::num::{Fx, Rot, Scalar, Vec2};
 use polytap::scenes::{loose_column, paper_shape, settle};
-use polytap::shape::{Shape, ShapeKind};
-use polytap::world::{BodyInit, World};
+use polytap::shape::ShapeKind;
 
 fn soft<S: Scalar>() -> WorldConfig<S> {
     let mut c = WorldConfig::<S>::paper(S::from_int(15));
     c.solver = c.solver.soft_step();
     c
-}
-
-fn one_body<S: Scalar>(
-    config: WorldConfig<S>,
-    shape: Shape<S>,
-    p: Vec2<S>,
-    v: Vec2<S>,
-) -> World<S> {
-    let b = BodyInit {
-        shape: 0,
-        pose: Pose::new(p, Rot::IDENTITY),
-        vel: v,
-        angvel: S::ZERO,
-    };
-    World::new(config, vec![shape], &[b]).unwrap()
 }
 
 #[test]
@@ -92,33 +78,8 @@ fn free_fall_matches_the_closed_form_to_rounding_in_f64() {
     }
 }
 
-/// Drop `kind` from rest with its lowest point `drop` above the floor; the fastest downward
-/// speed before the first impact and the fastest upward speed after it.
 fn drop_test(kind: ShapeKind, drop: f64) -> (f64, f64) {
-    let config = soft::<Fx>();
-    let shape = paper_shape::<Fx>(kind).unwrap();
-    let lowest = shape.inradius() + shape.skin() + config.container.wall_skin;
-    let y0 = lowest + Fx::from_num(drop);
-    let mut w = one_body(config, shape, Vec2::new(Fx::from_num(12.4), y0), Vec2::ZERO);
-    let (mut down, mut up, mut hit) = (0.0f64, 0.0f64, false);
-    for _ in 0..4000 {
-        w.step().unwrap();
-        let vy = w.velocities()[0].y.to_f64();
-        if !hit {
-            if vy < 0.0 {
-                down = down.max(-vy);
-            } else if down > 0.0 {
-                hit = true;
-            }
-        }
-        if hit {
-            up = up.max(vy);
-            if vy < 0.0 {
-                break;
-            }
-        }
-    }
-    (down, up)
+    common::drop_test(soft::<Fx>(), kind, drop)
 }
 
 #[test]
@@ -155,35 +116,9 @@ fn impact_below_the_threshold_does_not_rebound() {
     }
 }
 
-/// A square resting on the floor of a wide box under gravity tilted by θ (tan θ given),
-/// particle–floor friction μ = 0.5; x(t) every step.
+/// The square on an incline (`common::incline`), starting just touching.
 fn incline(tan_theta: f64, steps: usize) -> (Vec<f64>, f64) {
-    let mut config = soft::<Fx>();
-    config.materials.particle_wall = Material {
-        friction: Fx::from_num(0.5),
-        restitution: Fx::from_num(0.058),
-    };
-    config.container.width = Fx::from_num(200);
-    let cos = 1.0 / (1.0 + tan_theta * tan_theta).sqrt();
-    let sin = tan_theta * cos;
-    config.gravity = Vec2::new(Fx::from_num(sin), Fx::from_num(-cos));
-    config.bounds = Bounds::derive(
-        config.gravity,
-        config.container.height,
-        Fx::ONE,
-        Fx::ONE,
-        Fx::ONE,
-    );
-    let shape = paper_shape::<Fx>(ShapeKind::Polygon(4)).unwrap();
-    let y0 = shape.inradius() + shape.skin() + config.container.wall_skin;
-    let dt = config.solver.dt.to_f64();
-    let mut w = one_body(config, shape, Vec2::new(Fx::from_num(5), y0), Vec2::ZERO);
-    let mut xs = Vec::new();
-    for _ in 0..steps {
-        w.step().unwrap();
-        xs.push(w.positions()[0].x.to_f64());
-    }
-    (xs, dt)
+    common::incline(soft::<Fx>(), tan_theta, steps, Fx::ZERO)
 }
 
 #[test]

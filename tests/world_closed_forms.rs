@@ -4,27 +4,13 @@
 //! an incline sticks when tan θ < μ and slides with a = g(sin θ − μ cos θ) when tan θ > μ.
 #![allow(clippy::float_arithmetic)]
 
-use polytap::collide::Pose;
-use polytap::config::{Bounds, Material, WorldConfig};
-use polytap::num::{Fx, Rot, Scalar, Vec2};
-use polytap::scenes::paper_shape;
-use polytap::shape::{Shape, ShapeKind};
-use polytap::world::{BodyInit, World};
+mod common;
+use common::one_body;
 
-fn one_body<S: Scalar>(
-    config: WorldConfig<S>,
-    shape: Shape<S>,
-    p: Vec2<S>,
-    v: Vec2<S>,
-) -> World<S> {
-    let b = BodyInit {
-        shape: 0,
-        pose: Pose::new(p, Rot::IDENTITY),
-        vel: v,
-        angvel: S::ZERO,
-    };
-    World::new(config, vec![shape], &[b]).unwrap()
-}
+use polytap::config::WorldConfig;
+use polytap::num::{Fx, Vec2};
+use polytap::scenes::paper_shape;
+use polytap::shape::ShapeKind;
 
 #[test]
 fn free_fall_is_symplectic_euler_to_the_bit_in_fixed_point() {
@@ -80,33 +66,8 @@ fn free_fall_matches_the_closed_form_to_rounding_in_f64() {
     }
 }
 
-/// Drop `kind` from rest with its lowest point `drop` above the floor; return the fastest
-/// downward speed before the first impact and the fastest upward speed after it.
 fn drop_test(kind: ShapeKind, drop: f64) -> (f64, f64) {
-    let config = WorldConfig::<Fx>::paper(Fx::from_num(15));
-    let shape = paper_shape::<Fx>(kind).unwrap();
-    let lowest = shape.inradius() + shape.skin() + config.container.wall_skin;
-    let y0 = lowest + Fx::from_num(drop);
-    let mut w = one_body(config, shape, Vec2::new(Fx::from_num(12.4), y0), Vec2::ZERO);
-    let (mut down, mut up, mut hit) = (0.0f64, 0.0f64, false);
-    for _ in 0..4000 {
-        w.step().unwrap();
-        let vy = w.velocities()[0].y.to_f64();
-        if !hit {
-            if vy < 0.0 {
-                down = down.max(-vy);
-            } else if down > 0.0 {
-                hit = true;
-            }
-        }
-        if hit {
-            up = up.max(vy);
-            if vy < 0.0 {
-                break; // the rebound is over
-            }
-        }
-    }
-    (down, up)
+    common::drop_test(WorldConfig::<Fx>::paper(Fx::from_num(15)), kind, drop)
 }
 
 #[test]
@@ -146,38 +107,12 @@ fn impact_below_the_threshold_does_not_rebound() {
     }
 }
 
-/// A square resting flat on the floor of a wide box, under gravity tilted by θ (tan θ given),
-/// particle–floor friction μ = 0.5. Returns x(t) sampled every step.
+/// The square on an incline (`common::incline`), starting one linear slop deep: where
+/// position correction leaves a resting body.
 fn incline(tan_theta: f64, steps: usize) -> (Vec<f64>, f64) {
-    let mut config = WorldConfig::<Fx>::paper(Fx::from_num(15));
-    let mu = 0.5;
-    config.materials.particle_wall = Material {
-        friction: Fx::from_num(mu),
-        restitution: Fx::from_num(0.058),
-    };
-    config.container.width = Fx::from_num(200);
-    let cos = 1.0 / (1.0 + tan_theta * tan_theta).sqrt();
-    let sin = tan_theta * cos;
-    config.gravity = Vec2::new(Fx::from_num(sin), Fx::from_num(-cos));
-    config.bounds = Bounds::derive(
-        config.gravity,
-        config.container.height,
-        Fx::ONE,
-        Fx::ONE,
-        Fx::ONE,
-    );
-    let shape = paper_shape::<Fx>(ShapeKind::Polygon(4)).unwrap();
-    // Resting height: inradius + skin + wall skin − slop (where position correction leaves it).
-    let y0 =
-        shape.inradius() + shape.skin() + config.container.wall_skin - config.solver.linear_slop;
-    let dt = config.solver.dt.to_f64();
-    let mut w = one_body(config, shape, Vec2::new(Fx::from_num(5), y0), Vec2::ZERO);
-    let mut xs = Vec::new();
-    for _ in 0..steps {
-        w.step().unwrap();
-        xs.push(w.positions()[0].x.to_f64());
-    }
-    (xs, dt)
+    let config = WorldConfig::<Fx>::paper(Fx::from_num(15));
+    let sink = config.solver.linear_slop;
+    common::incline(config, tan_theta, steps, sink)
 }
 
 #[test]

@@ -1,0 +1,90 @@
+//! Shared by the closed-form tests of both solvers (`world_closed_forms.rs` for Box2D 2.x,
+//! `soft_step.rs` for the soft step): one body in the paper's box, dropped or resting on a
+//! tilted floor, under a given world configuration.
+#![allow(clippy::float_arithmetic, dead_code)]
+
+use polytap::collide::Pose;
+use polytap::config::{Bounds, Material, WorldConfig};
+use polytap::num::{Fx, Rot, Scalar, Vec2};
+use polytap::scenes::paper_shape;
+use polytap::shape::{Shape, ShapeKind};
+use polytap::world::{BodyInit, World};
+
+pub fn one_body<S: Scalar>(
+    config: WorldConfig<S>,
+    shape: Shape<S>,
+    p: Vec2<S>,
+    v: Vec2<S>,
+) -> World<S> {
+    let b = BodyInit {
+        shape: 0,
+        pose: Pose::new(p, Rot::IDENTITY),
+        vel: v,
+        angvel: S::ZERO,
+    };
+    World::new(config, vec![shape], &[b]).unwrap()
+}
+
+/// Drop `kind` from rest with its lowest point `drop` above the floor; return the fastest
+/// downward speed before the first impact and the fastest upward speed after it.
+pub fn drop_test(config: WorldConfig<Fx>, kind: ShapeKind, drop: f64) -> (f64, f64) {
+    let shape = paper_shape::<Fx>(kind).unwrap();
+    let lowest = shape.inradius() + shape.skin() + config.container.wall_skin;
+    let y0 = lowest + Fx::from_num(drop);
+    let mut w = one_body(config, shape, Vec2::new(Fx::from_num(12.4), y0), Vec2::ZERO);
+    let (mut down, mut up, mut hit) = (0.0f64, 0.0f64, false);
+    for _ in 0..4000 {
+        w.step().unwrap();
+        let vy = w.velocities()[0].y.to_f64();
+        if !hit {
+            if vy < 0.0 {
+                down = down.max(-vy);
+            } else if down > 0.0 {
+                hit = true;
+            }
+        }
+        if hit {
+            up = up.max(vy);
+            if vy < 0.0 {
+                break; // the rebound is over
+            }
+        }
+    }
+    (down, up)
+}
+
+/// A square resting flat on the floor of a wide box, under gravity tilted by θ (tan θ given),
+/// particle–floor friction μ = 0.5, starting `sink` below touching (where the solver leaves a
+/// resting body). Returns x(t) sampled every step, and δt.
+pub fn incline(
+    mut config: WorldConfig<Fx>,
+    tan_theta: f64,
+    steps: usize,
+    sink: Fx,
+) -> (Vec<f64>, f64) {
+    config.materials.particle_wall = Material {
+        friction: Fx::from_num(0.5),
+        restitution: Fx::from_num(0.058),
+    };
+    config.container.width = Fx::from_num(200);
+    let cos = 1.0 / (1.0 + tan_theta * tan_theta).sqrt();
+    let sin = tan_theta * cos;
+    config.gravity = Vec2::new(Fx::from_num(sin), Fx::from_num(-cos));
+    config.bounds = Bounds::derive(
+        config.gravity,
+        config.container.height,
+        Fx::ONE,
+        Fx::ONE,
+        Fx::ONE,
+    );
+    let shape = paper_shape::<Fx>(ShapeKind::Polygon(4)).unwrap();
+    let y0 = shape.inradius() + shape.skin() + config.container.wall_skin - sink;
+    let dt = config.solver.dt.to_f64();
+    let mut w = one_body(config, shape, Vec2::new(Fx::from_num(5), y0), Vec2::ZERO);
+    let mut xs = Vec::new();
+    for _ in 0..steps {
+        w.step().unwrap();
+        xs.push(w.positions()[0].x.to_f64());
+    }
+    (xs, dt)
+}
