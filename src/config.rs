@@ -123,8 +123,8 @@ pub struct SoftStepParams<S> {
     /// Sub-steps per step (Box2D v3's recommended 4). Contacts are found once per step.
     pub substeps: u32,
     /// Contact stiffness in cycles per time unit (`contactHertz` = 30), capped at an eighth
-    /// of the sub-step rate as Box2D v3 does; contacts with the box use twice it (Box2D v3's
-    /// static softness: the box is infinitely heavy).
+    /// of the sub-step rate as Box2D v3 does; the same for contacts with the box (`soft.rs`
+    /// says why Box2D v3's doubling for static bodies is not taken).
     pub contact_hertz: S,
     /// Contact damping ratio ζ (`contactDampingRatio` = 10).
     pub damping_ratio: S,

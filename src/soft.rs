@@ -50,8 +50,12 @@
 //!   sequential pass left a hexagon landing at 0.6 with an upward 0.011 and a spin of −0.039)
 //!   and a flat rebound gets ε (sequentially: 0.052 for 0.058). The soft solve stays
 //!   sequential, as in Box2D v3.
-//! - Contacts with the box use twice the contact frequency (Box2D v3's "static softness",
-//!   which its peer in `peers/` does not get because its box is a kinematic body).
+//! - Contacts with the box use the same frequency as contacts between particles. Box2D v3
+//!   stiffens contacts with static bodies to twice it ("static softness"), which its peer in
+//!   `peers/` never gets (its box is a kinematic body); measured here, twice the frequency let
+//!   a triangle wedged against a side wall jitter at 0.02–0.03 r per time unit for the whole
+//!   20 000-step cap of a Γ = 11.25 tap (`reproduce --preset paper --estimate`, triangles),
+//!   where the same tap at one frequency rests after 1142 steps.
 //! - Rotations advance by `q + ωh·perp(q)` and one Newton renormalisation (no square root);
 //!   Box2D v3 normalises exactly.
 //! - No rolling resistance, tangent speed, joints or continuous collision (the scene has none).
@@ -102,16 +106,14 @@ impl<S: Scalar> Softness<S> {
 }
 
 /// Everything the sub-step loop needs that is fixed for a world: the sub-step length, its
-/// inverse, the two softnesses and the push-out cap. Computed once when the world is built.
+/// inverse, the softness and the push-out cap. Computed once when the world is built.
 #[derive(Copy, Clone, Debug, Default, PartialEq)]
 pub struct SoftStep<S> {
     pub substeps: u32,
     pub h: S,
     pub inv_h: S,
-    /// Between particles.
-    pub particles: Softness<S>,
-    /// Between a particle and the box (twice the frequency).
-    pub walls: Softness<S>,
+    /// Of every contact (particle pairs and particle–box alike).
+    pub softness: Softness<S>,
     pub contact_speed: S,
 }
 
@@ -126,8 +128,7 @@ impl<S: Scalar> SoftStep<S> {
             substeps: p.substeps,
             h,
             inv_h,
-            particles: Softness::new(hertz, p.damping_ratio, h),
-            walls: Softness::new(hertz * S::TWO, p.damping_ratio, h),
+            softness: Softness::new(hertz, p.damping_ratio, h),
             contact_speed: p.contact_speed,
         }
     }
@@ -263,10 +264,8 @@ fn solve_contact<S: Scalar>(
             mass_scale: one,
             impulse_scale: zero,
         }
-    } else if wall {
-        k.walls
     } else {
-        k.particles
+        k.softness
     };
     let n = c.normal;
     let qa = dq[a];
@@ -487,9 +486,8 @@ mod tests {
         let dt = 0.035_355_339_059_327_376;
         let k = SoftStep::new(&p, dt);
         let capped = Softness::new(0.125 * 4.0 / dt, 10.0, dt / 4.0);
-        assert_eq!(k.particles, capped);
+        assert_eq!(k.softness, capped);
         let k60 = SoftStep::new(&p, 1.0 / 60.0);
-        assert_eq!(k60.particles, Softness::new(30.0, 10.0, 1.0 / 240.0));
-        assert_eq!(k60.walls, Softness::new(60.0, 10.0, 1.0 / 240.0));
+        assert_eq!(k60.softness, Softness::new(30.0, 10.0, 1.0 / 240.0));
     }
 }
