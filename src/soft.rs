@@ -181,28 +181,10 @@ pub fn prestep<S: Scalar>(
 pub fn warm_start<S: Scalar>(contacts: &mut [Contact<S>], order: &[u32], bodies: &mut Bodies<S>) {
     for &i in order {
         let c = &mut contacts[i as usize];
-        let (a, b) = (c.a as usize, c.b as usize);
-        let (mut va, mut vb, mut wa, mut wb) = (
-            bodies.vel[a],
-            bodies.vel[b],
-            bodies.angvel[a],
-            bodies.angvel[b],
-        );
         for cp in &mut c.points[..c.count as usize] {
-            let (ln, lt) = (cp.normal_impulse, cp.tangent_impulse);
-            cp.total_normal_impulse += ln;
-            va -= c.n_a.scale(ln) + c.t_a.scale(lt);
-            vb += c.n_b.scale(ln) + c.t_b.scale(lt);
-            wa -= cp.wn_a * ln + cp.wt_a * lt;
-            wb += cp.wn_b * ln + cp.wt_b * lt;
+            cp.total_normal_impulse += cp.normal_impulse;
         }
-        bodies.vel[a] = va;
-        bodies.angvel[a] = wa;
-        if !c.is_wall() {
-            // (The box's side of a wall contact changes by exact zeros.)
-            bodies.vel[b] = vb;
-            bodies.angvel[b] = wb;
-        }
+        solver::warm_start_contact(c, bodies);
     }
 }
 

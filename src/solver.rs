@@ -175,22 +175,32 @@ pub(crate) fn prepare_block<S: Scalar>(c: &mut Contact<S>, ma: S, mb: S) -> bool
 /// Apply the accumulated impulses carried over from last step.
 pub fn warm_start<S: Scalar>(contacts: &[Contact<S>], bodies: &mut Bodies<S>) {
     for c in contacts {
-        let (a, b) = (c.a as usize, c.b as usize);
-        let (mut va, mut vb, mut wa, mut wb) = (
-            bodies.vel[a],
-            bodies.vel[b],
-            bodies.angvel[a],
-            bodies.angvel[b],
-        );
-        for cp in &c.points[..c.solve_count as usize] {
-            let (ln, lt) = (cp.normal_impulse, cp.tangent_impulse);
-            va -= c.n_a.scale(ln) + c.t_a.scale(lt);
-            vb += c.n_b.scale(ln) + c.t_b.scale(lt);
-            wa -= cp.wn_a * ln + cp.wt_a * lt;
-            wb += cp.wn_b * ln + cp.wt_b * lt;
-        }
-        bodies.vel[a] = va;
-        bodies.angvel[a] = wa;
+        warm_start_contact(c, bodies);
+    }
+}
+
+/// Apply one contact's accumulated impulses (its first `solve_count` points) to its bodies;
+/// shared by both solvers. The box's side of a wall contact would change by exact zeros (its
+/// inverse mass and inertia are zero), so it is not written.
+#[inline]
+pub(crate) fn warm_start_contact<S: Scalar>(c: &Contact<S>, bodies: &mut Bodies<S>) {
+    let (a, b) = (c.a as usize, c.b as usize);
+    let (mut va, mut vb, mut wa, mut wb) = (
+        bodies.vel[a],
+        bodies.vel[b],
+        bodies.angvel[a],
+        bodies.angvel[b],
+    );
+    for cp in &c.points[..c.solve_count as usize] {
+        let (ln, lt) = (cp.normal_impulse, cp.tangent_impulse);
+        va -= c.n_a.scale(ln) + c.t_a.scale(lt);
+        vb += c.n_b.scale(ln) + c.t_b.scale(lt);
+        wa -= cp.wn_a * ln + cp.wt_a * lt;
+        wb += cp.wn_b * ln + cp.wt_b * lt;
+    }
+    bodies.vel[a] = va;
+    bodies.angvel[a] = wa;
+    if !c.is_wall() {
         bodies.vel[b] = vb;
         bodies.angvel[b] = wb;
     }

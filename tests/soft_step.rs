@@ -78,42 +78,14 @@ fn free_fall_matches_the_closed_form_to_rounding_in_f64() {
     }
 }
 
-fn drop_test(kind: ShapeKind, drop: f64) -> (f64, f64) {
-    common::drop_test(soft::<Fx>(), kind, drop)
-}
-
 #[test]
 fn impact_above_the_threshold_rebounds_at_epsilon() {
-    // Impact speed √(2·12.5) = 5, five times the restitution threshold.
-    for kind in [
-        ShapeKind::Disk,
-        ShapeKind::Polygon(4),
-        ShapeKind::Polygon(6),
-    ] {
-        let (down, up) = drop_test(kind, 12.5);
-        let ratio = up / down;
-        println!("{kind}: approach {down:.4}, rebound {up:.5}, ratio {ratio:.5}");
-        assert!(down > 4.9, "{kind}: approach {down}");
-        assert!(
-            (ratio / 0.058 - 1.0).abs() < 0.10,
-            "{kind}: rebound ratio {ratio} (ε = 0.058; approach {down}, rebound {up})"
-        );
-    }
+    common::assert_rebounds_at_epsilon(soft::<Fx>());
 }
 
 #[test]
 fn impact_below_the_threshold_does_not_rebound() {
-    // Impact speed √(2·0.2) ≈ 0.63 < 1.
-    for kind in [
-        ShapeKind::Disk,
-        ShapeKind::Polygon(4),
-        ShapeKind::Polygon(6),
-    ] {
-        let (down, up) = drop_test(kind, 0.2);
-        println!("{kind}: approach {down:.4}, rebound {up:.3e}");
-        assert!(down > 0.6 && down < 1.0, "{kind}: approach {down}");
-        assert!(up < 1e-3, "{kind}: rebound {up} from an approach of {down}");
-    }
+    common::assert_no_rebound_below_threshold(soft::<Fx>());
 }
 
 /// The square on an incline (`common::incline`), starting just touching.

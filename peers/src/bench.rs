@@ -3,9 +3,9 @@
 //! settle, steps per tap), the physics (φ of the settled and of the tapped pile, mean and max
 //! overlap), and polytap's time per tap over each peer's as a ratio.
 
-use crate::fidelity::thread_cpu_ms;
 use polytap::collide::Pose;
 use polytap::config::{SolverKind, WorldConfig};
+use polytap::estimate::thread_cpu_ms;
 use polytap::measure;
 use polytap::num::{Fx, Rot, Scalar, Vec2};
 use polytap::protocol::deposition::random_placement;

@@ -19,6 +19,7 @@
 
 use crate::box2d231;
 use polytap::collide::Pose;
+use polytap::estimate::thread_cpu_ms;
 use polytap::measure;
 use polytap::num::{Fx, Rot, Scalar, ScalarKind, Vec2};
 use polytap::protocol::tap::tap;
@@ -179,16 +180,6 @@ fn measured<S: Scalar>(w: &World<S>, steps: u64, settled: bool, cpu_ms: f64) -> 
         overlap_mean: pen.mean,
         cpu_ms,
     }
-}
-
-/// CPU time of this thread, in milliseconds.
-pub(crate) fn thread_cpu_ms() -> f64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    ts.tv_sec as f64 * 1e3 + ts.tv_nsec as f64 * 1e-6
 }
 
 // --- the engines ----------------------------------------------------------------------------

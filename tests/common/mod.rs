@@ -88,3 +88,39 @@ pub fn incline(
     }
     (xs, dt)
 }
+
+/// Impact speed √(2·12.5) = 5, five times the restitution threshold: disks, squares and
+/// hexagons rebound at ε = 0.058 times the approach speed, within 10 %.
+pub fn assert_rebounds_at_epsilon(config: WorldConfig<Fx>) {
+    for kind in [
+        ShapeKind::Disk,
+        ShapeKind::Polygon(4),
+        ShapeKind::Polygon(6),
+    ] {
+        let (down, up) = drop_test(config, kind, 12.5);
+        let ratio = up / down;
+        println!("{kind}: approach {down:.4}, rebound {up:.5}, ratio {ratio:.5}");
+        assert!(down > 4.9, "{kind}: approach {down}");
+        assert!(
+            (ratio / 0.058 - 1.0).abs() < 0.10,
+            "{kind}: rebound ratio {ratio} (ε = 0.058; approach {down}, rebound {up})"
+        );
+    }
+}
+
+/// Impact speed √(2·0.2) ≈ 0.63 < 1, below the restitution threshold: no rebound.
+pub fn assert_no_rebound_below_threshold(config: WorldConfig<Fx>) {
+    for kind in [
+        ShapeKind::Disk,
+        ShapeKind::Polygon(4),
+        ShapeKind::Polygon(6),
+    ] {
+        let (down, up) = drop_test(config, kind, 0.2);
+        println!("{kind}: approach {down:.4}, rebound {up:.3e}");
+        assert!(down > 0.6 && down < 1.0, "{kind}: approach {down}");
+        assert!(
+            up < 1e-3,
+            "{kind}: rebound {up} from an approach of {down}, below the threshold"
+        );
+    }
+}
