@@ -1,11 +1,194 @@
-//! `Fx`: Q32.32 fixed point (`fixed::types::I32F32`), the engine's default scalar. All of its
-//! arithmetic is integer arithmetic, so every build on every platform produces the same bits.
+//! `Fx`: Q32.32 fixed point, the engine's default scalar: a thin wrapper of
+//! `fixed::types::I32F32` that keeps its representation, conversions and formatting and
+//! replaces its multiplication with an equal but cheaper one (below). All of its arithmetic is
+//! integer arithmetic, so every build on every platform produces the same bits.
+//!
+//! # The multiplication
+//!
+//! `fixed` forms `a · (b << 32)` as a full 128 × 128-bit product and keeps its high half
+//! (three multiply instructions, a double shift and the carries on x86-64); `Fx` forms the
+//! 64 × 64 → 128-bit product `a · b` (one `imul`) and shifts it right by 32. Both are
+//! `⌊a·b / 2³²⌋` exactly, so the bits are the same; so is the overflow rule (the result must
+//! fit 64 bits; checked by a debug assertion, which the `checked` test profile turns on, as
+//! `fixed` does). Division likewise keeps `fixed`'s bits through a cheaper instruction
+//! sequence ([`div_bits`]). Measured on 500 hexagons (`examples/profile_step`, fastest of 4
+//! alternating runs): the two together cut a step by ≈ 35 % with the soft step and ≈ 20 %
+//! with the 2.x solver (docs/performance.md).
 
 use super::Scalar;
+use core::fmt;
+use core::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
+use fixed::types::I32F32;
 
 /// Q32.32 fixed point: 32 integer bits (range ±2 147 483 648) and 32 fractional bits
 /// (resolution 2⁻³² ≈ 2.3 × 10⁻¹⁰).
-pub type Fx = fixed::types::I32F32;
+#[derive(Copy, Clone, Default, PartialEq, Eq, PartialOrd, Ord, Hash)]
+#[repr(transparent)]
+pub struct Fx(I32F32);
+
+impl Fx {
+    pub const ZERO: Fx = Fx(I32F32::ZERO);
+    pub const ONE: Fx = Fx(I32F32::ONE);
+    pub const PI: Fx = Fx(I32F32::PI);
+    pub const FRAC_1_SQRT_2: Fx = Fx(I32F32::FRAC_1_SQRT_2);
+    /// The smallest positive value, 2⁻³².
+    pub const DELTA: Fx = Fx(I32F32::DELTA);
+    pub const MAX: Fx = Fx(I32F32::MAX);
+    pub const MIN: Fx = Fx(I32F32::MIN);
+
+    /// The value whose raw Q32.32 bits are `bits` (`bits / 2³²`).
+    #[inline(always)]
+    pub const fn from_bits(bits: i64) -> Fx {
+        Fx(I32F32::from_bits(bits))
+    }
+
+    #[inline(always)]
+    pub const fn to_bits(self) -> i64 {
+        self.0.to_bits()
+    }
+
+    /// `fixed`'s conversion (integers exactly; floats rounded to nearest, ties to even).
+    /// Panics if the value does not fit.
+    #[inline]
+    pub fn from_num<T: fixed::traits::ToFixed>(v: T) -> Fx {
+        Fx(I32F32::from_num(v))
+    }
+
+    /// `fixed`'s conversion, saturating outside the range.
+    #[inline]
+    pub fn saturating_from_num<T: fixed::traits::ToFixed>(v: T) -> Fx {
+        Fx(I32F32::saturating_from_num(v))
+    }
+
+    #[inline]
+    pub fn to_num<T: fixed::traits::FromFixed>(self) -> T {
+        self.0.to_num()
+    }
+
+    /// `fixed`'s square root (correctly rounded down); panics on a negative value.
+    #[inline]
+    pub fn sqrt(self) -> Fx {
+        Fx(self.0.sqrt())
+    }
+}
+
+impl fmt::Display for Fx {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        fmt::Display::fmt(&self.0, f)
+    }
+}
+
+impl fmt::Debug for Fx {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        fmt::Debug::fmt(&self.0, f)
+    }
+}
+
+impl Add for Fx {
+    type Output = Fx;
+    #[inline(always)]
+    fn add(self, o: Fx) -> Fx {
+        Fx(self.0 + o.0)
+    }
+}
+
+impl Sub for Fx {
+    type Output = Fx;
+    #[inline(always)]
+    fn sub(self, o: Fx) -> Fx {
+        Fx(self.0 - o.0)
+    }
+}
+
+impl Neg for Fx {
+    type Output = Fx;
+    #[inline(always)]
+    fn neg(self) -> Fx {
+        Fx(-self.0)
+    }
+}
+
+impl Mul for Fx {
+    type Output = Fx;
+    /// `⌊a·b / 2³²⌋` from one 64 × 64 → 128-bit product (see the module docs).
+    #[inline(always)]
+    fn mul(self, o: Fx) -> Fx {
+        let p = (self.to_bits() as i128 * o.to_bits() as i128) >> 32;
+        debug_assert!(p == p as i64 as i128, "overflow");
+        Fx::from_bits(p as i64)
+    }
+}
+
+impl Div for Fx {
+    type Output = Fx;
+    /// `fixed`'s division: `a·2³² / b` rounded toward zero; panics on a zero divisor.
+    #[inline]
+    fn div(self, o: Fx) -> Fx {
+        Fx::from_bits(div_bits(self.to_bits(), o.to_bits()))
+    }
+}
+
+/// The bits of `a / b` in Q32.32: `a·2³² / b` rounded toward zero, as `fixed` computes it with
+/// a 128-bit division (a call into the compiler's software routine). Here the magnitudes go
+/// through one 128 ÷ 64-bit hardware division on x86-64 whenever the quotient fits 64 bits
+/// (always, unless the result overflows), and through the 128-bit division otherwise and on
+/// other targets. Both are exact, so the bits are `fixed`'s (tested against it); the
+/// overflow rule is too (a debug assertion).
+#[inline]
+fn div_bits(a: i64, b: i64) -> i64 {
+    assert!(b != 0, "division by zero");
+    let (ua, ub) = (a.unsigned_abs(), b.unsigned_abs());
+    let negative = (a < 0) != (b < 0);
+    let q = quotient(ua, ub);
+    let signed = if negative { -(q as i128) } else { q as i128 };
+    debug_assert!(signed == signed as i64 as i128, "overflow");
+    signed as i64
+}
+
+/// `⌊ua·2³² / ub⌋` for `ub > 0` (up to 96 bits).
+#[inline]
+fn quotient(ua: u64, ub: u64) -> u128 {
+    let (hi, lo) = (ua >> 32, ua << 32);
+    #[cfg(target_arch = "x86_64")]
+    if hi < ub {
+        let q: u64;
+        // SAFETY: `div` divides rdx:rax by the operand and faults only for a zero divisor or
+        // a quotient of more than 64 bits; `ub > 0` and `hi < ub` exclude both. It touches no
+        // memory.
+        unsafe {
+            core::arch::asm!(
+                "div {d}",
+                d = in(reg) ub,
+                inout("rax") lo => q,
+                inout("rdx") hi => _,
+                options(pure, nomem, nostack),
+            );
+        }
+        return q as u128;
+    }
+    ((hi as u128) << 64 | lo as u128) / ub as u128
+}
+
+impl AddAssign for Fx {
+    #[inline(always)]
+    fn add_assign(&mut self, o: Fx) {
+        *self = *self + o;
+    }
+}
+
+impl SubAssign for Fx {
+    #[inline(always)]
+    fn sub_assign(&mut self, o: Fx) {
+        *self = *self - o;
+    }
+}
+
+impl MulAssign for Fx {
+    #[inline(always)]
+    fn mul_assign(&mut self, o: Fx) {
+        *self = *self * o;
+    }
+}
 
 /// `num/den` for small positive integers, rounded to nearest, usable in constants.
 pub(crate) const fn ratio(num: i64, den: i64) -> Fx {
@@ -152,6 +335,92 @@ mod tests {
                 "q = {q}: y = {y}, y²q − 1 = {err}"
             );
         }
+    }
+
+    #[test]
+    fn multiplication_has_fixeds_bits() {
+        // Edge values and a spread of magnitudes and signs, against `fixed`'s own product.
+        let mut xs = vec![
+            0i64,
+            1,
+            -1,
+            2,
+            -2,
+            i32::MAX as i64,
+            i32::MIN as i64,
+            1 << 32,
+        ];
+        xs.extend([
+            -(1i64 << 32),
+            (1 << 40) + 12345,
+            -(1 << 40) - 777,
+            0x7fff_ffff_ffff,
+        ]);
+        let mut r = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..2000 {
+            r ^= r << 13;
+            r ^= r >> 7;
+            r ^= r << 17;
+            xs.push((r as i64) >> (r % 40));
+        }
+        for &a in &xs {
+            for &b in xs.iter().step_by(7) {
+                let want = I32F32::from_bits(a).checked_mul(I32F32::from_bits(b));
+                let Some(want) = want else { continue };
+                assert_eq!(
+                    (Fx::from_bits(a) * Fx::from_bits(b)).to_bits(),
+                    want.to_bits()
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn division_has_fixeds_bits() {
+        let mut xs = vec![
+            1i64,
+            -1,
+            2,
+            -3,
+            7,
+            i32::MAX as i64,
+            i32::MIN as i64,
+            1 << 32,
+        ];
+        xs.extend([
+            -(1i64 << 32),
+            (1 << 40) + 12345,
+            -(1 << 40) - 777,
+            i64::MAX,
+            i64::MIN + 1,
+        ]);
+        let mut r = 0x2545_f491_4f6c_dd1du64;
+        for _ in 0..3000 {
+            r ^= r << 13;
+            r ^= r >> 7;
+            r ^= r << 17;
+            xs.push((r as i64) >> (r % 62));
+        }
+        let mut checked = 0;
+        for &a in &xs {
+            for &b in xs.iter().step_by(5) {
+                if b == 0 {
+                    continue;
+                }
+                let Some(want) = I32F32::from_bits(a).checked_div(I32F32::from_bits(b)) else {
+                    continue;
+                };
+                assert_eq!(
+                    (Fx::from_bits(a) / Fx::from_bits(b)).to_bits(),
+                    want.to_bits()
+                );
+                checked += 1;
+            }
+        }
+        assert!(checked > 1_000_000, "{checked}");
+        // The quotient that needs more than 64 bits before the sign (the hardware path's edge).
+        assert_eq!(quotient(1 << 32, 1), 1 << 64);
+        assert_eq!(div_bits(i64::MIN, 1 << 32), i64::MIN);
     }
 
     #[test]
