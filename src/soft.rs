@@ -64,11 +64,29 @@
 //!
 //! Per step and contact point: 2 divisions (effective masses) in the pre-step; per sub-step,
 //! two passes of `+ − *` only.
+//!
+//! # Layout: batches
+//!
+//! The pre-step works on the contact cache (`Contact`, shared with the 2.x solver); the
+//! sub-step passes work on [`Constraints`]: the contacts packed, per colour of the contact
+//! graph (Box2D v3's greedy colouring, [`colour`]), into batches of [`LANES`] contacts that
+//! share no particle, each field a [`Wide`] of one value per lane, and the bodies packed into
+//! one [`BodyState`] record each. A batch is solved lane by lane in lockstep with selects for
+//! the data-dependent cases, so its lanes' products are independent chains. The bits are those
+//! of solving the contacts one at a time in colour order (see [`Constraints`]); the golden
+//! scenes of the soft step did not move when the batches replaced that loop.
+//!
+//! [`LANES`]: crate::num::wide::LANES
+//! [`Wide`]: crate::num::wide::Wide
 
 use crate::config::SoftStepParams;
-use crate::contact::{Contact, ContactPoint};
+use crate::contact::Contact;
+use crate::num::wide::{self, LANES, Mask, Wide, WideVec};
 use crate::num::{Rot, Scalar, Vec2};
 use crate::solver::{self, Bodies};
+
+/// The colouring's overflow colour: contacts that found none of the 64 free.
+const OVERFLOW: u8 = 64;
 
 /// The soft constraint's coefficients for one frequency (Box2D v3's `b2Softness`).
 #[derive(Copy, Clone, Debug, Default, PartialEq)]
@@ -177,163 +195,526 @@ pub fn prestep<S: Scalar>(
     }
 }
 
-/// Apply the accumulated impulses (at the start of every sub-step), in `order`.
-pub fn warm_start<S: Scalar>(contacts: &mut [Contact<S>], order: &[u32], bodies: &mut Bodies<S>) {
-    for &i in order {
-        let c = &mut contacts[i as usize];
-        for cp in &mut c.points[..c.count as usize] {
-            cp.total_normal_impulse += cp.normal_impulse;
+/// A body as the sub-step passes see it (Box2D v3's `b2BodyState`): velocity, spin, and the
+/// displacement and rotation since the start of the step, packed in one record so that a
+/// contact reads each of its bodies from one place. The world gathers its arrays into these
+/// before the sub-steps and scatters them back after.
+#[derive(Copy, Clone, Debug, Default, PartialEq)]
+pub struct BodyState<S: Scalar> {
+    pub v: Vec2<S>,
+    pub w: S,
+    pub dp: Vec2<S>,
+    pub dq: Rot<S>,
+}
+
+/// How a batch's contacts are solved: all contacts of a batch have the same number of points
+/// and the same relax path, so a batch has no per-lane control flow.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq)]
+enum Kind {
+    #[default]
+    One,
+    /// Two points solved one after the other (no block, or an ill-conditioned pair).
+    Two,
+    /// Two points whose relax and restitution use the 2.x block LCP.
+    Block,
+}
+
+impl Kind {
+    fn of<S: Scalar>(c: &Contact<S>) -> Kind {
+        match (c.count, c.block) {
+            (2, true) => Kind::Block,
+            (2, false) => Kind::Two,
+            _ => Kind::One,
         }
-        solver::warm_start_contact(c, bodies);
+    }
+
+    fn points(self) -> usize {
+        if self == Kind::One { 1 } else { 2 }
     }
 }
 
-/// One pass over all contacts in `order`: the soft solve (`relax == false`) or the relax pass
-/// with friction (`relax == true`). `dp`, `dq`: each body's displacement and rotation since
-/// the start of the step (the box's last).
+/// One contact point in each lane: the fields of [`ContactPoint`] the passes read, and the
+/// impulses they accumulate (copied back to the contact cache after the step).
 ///
-/// Algorithm (Box2D v3 `b2SolveContactsTask`), per contact and point:
+/// [`ContactPoint`]: crate::contact::ContactPoint
+#[derive(Copy, Clone, Debug, Default, PartialEq)]
+struct Point<S> {
+    rn_a: Wide<S>,
+    rn_b: Wide<S>,
+    nr_a: Wide<S>,
+    nr_b: Wide<S>,
+    /// The separation baseline (`adjusted_separation`).
+    base: Wide<S>,
+    normal_mass: Wide<S>,
+    wn_a: Wide<S>,
+    wn_b: Wide<S>,
+    normal_impulse: Wide<S>,
+    total_normal_impulse: Wide<S>,
+    rt_a: Wide<S>,
+    rt_b: Wide<S>,
+    tangent_mass: Wide<S>,
+    wt_a: Wide<S>,
+    wt_b: Wide<S>,
+    tangent_impulse: Wide<S>,
+    /// The approach speed at the start of the step (for restitution).
+    approach: Wide<S>,
+}
+
+/// Up to [`LANES`] contacts of one colour and one [`Kind`], solved in lockstep. An idle lane
+/// (the colour had fewer contacts left) reads and writes the scratch body after the box, with
+/// all coefficients zero.
+#[derive(Copy, Clone, Debug, Default, PartialEq)]
+struct Batch<S> {
+    kind: Kind,
+    a: [u32; LANES],
+    b: [u32; LANES],
+    /// Where lane B's velocity is written: `b`, or the scratch body for a wall contact (the
+    /// box's velocity is the planned motion; contacts never change it) and an idle lane.
+    b_store: [u32; LANES],
+    /// The contact in the cache per lane (`u32::MAX`: idle).
+    contact: [u32; LANES],
+    wall: Mask,
+    n: WideVec<S>,
+    n_a: WideVec<S>,
+    n_b: WideVec<S>,
+    t_a: WideVec<S>,
+    t_b: WideVec<S>,
+    friction: Wide<S>,
+    restitution: Wide<S>,
+    p: [Point<S>; 2],
+    /// Block LCP: `K = [[k11, k12], [k12, k22]]` and `K⁻¹` (row-major).
+    k: [Wide<S>; 3],
+    inv_k: [Wide<S>; 4],
+}
+
+/// The soft step's per-step constraint data: this step's contacts in batches of [`LANES`]
+/// contacts of one colour (so no two contacts of a batch share a particle), in colour order,
+/// only the fields the passes use. Rebuilt each step from the prepared contacts
+/// ([`Constraints::build`]); the impulses go back to the cache after the step
+/// ([`Constraints::store_impulses`]), which is all of it that outlives the step.
 ///
-/// ```text
-/// s  = n·(dp_b − dp_a + q_b r_b − q_a r_a) + base            current separation
-/// s > 0:          bias = s/h,                    mass scale 1,  impulse scale 0
-/// soft solve:     bias = max(rate·s, −speed),    mass scale a₂a₃, impulse scale a₃
-/// relax:          bias = 0,                      mass scale 1,  impulse scale 0
-/// vn = n·(v_b − v_a) + ω_b (r_b × n) − ω_a (r_a × n)
-/// λ' = max(λ − m_n (scale·vn + bias) − impulse_scale·λ, 0); apply λ' − λ along n
-/// relax only, then per point: λt' = clamp(λt − m_t vt, ±μλ); apply λt' − λt along t
-/// ```
-///
-/// `n·(q r) = c·(n·r) + s·(r × n)` for a rotation `q = (c, s)`, so with `n·r` and `r × n`
-/// precomputed the separation costs 4 products per point and 2 per contact. Contacts with the
-/// box skip its side (its inverse mass and inertia are zero and its rotation the identity, so
-/// the skipped products are exact zeros and ones: the same bits).
-pub fn solve<S: Scalar>(
-    contacts: &mut [Contact<S>],
-    order: &[u32],
-    bodies: &mut Bodies<S>,
-    dp: &[Vec2<S>],
-    dq: &[Rot<S>],
-    k: &SoftStep<S>,
-    relax: bool,
-) {
-    for &i in order {
-        solve_contact(&mut contacts[i as usize], bodies, dp, dq, k, relax);
+/// Why the results are the bits of one contact at a time in colour order: contacts of one
+/// colour touch disjoint particles (the box, which they may share, is only read), so solving
+/// them in any order or all at once gives the same bits; batches keep the colours' order and
+/// the overflow colour (whose contacts may share particles) goes one contact per batch, in
+/// order.
+#[derive(Clone, Debug, Default)]
+pub struct Constraints<S: Scalar> {
+    batches: Vec<Batch<S>>,
+    /// Contact → (batch, lane).
+    loc: Vec<(u32, u8)>,
+    order: Vec<u32>,
+    masks: Vec<u64>,
+    colours: Vec<u8>,
+    run: Vec<u32>,
+}
+
+/// The velocity and spin of each lane's body.
+#[inline(always)]
+fn gather_v<S: Scalar>(state: &[BodyState<S>], idx: &[u32; LANES]) -> (WideVec<S>, Wide<S>) {
+    let mut v = WideVec::ZERO;
+    let mut w = Wide::ZERO;
+    for l in 0..LANES {
+        let s = &state[idx[l] as usize];
+        v.x.0[l] = s.v.x;
+        v.y.0[l] = s.v.y;
+        w.0[l] = s.w;
     }
+    (v, w)
+}
+
+/// The displacement and rotation since the start of the step of each lane's body.
+#[inline(always)]
+fn gather_motion<S: Scalar>(
+    state: &[BodyState<S>],
+    idx: &[u32; LANES],
+) -> (WideVec<S>, Wide<S>, Wide<S>) {
+    let mut dp = WideVec::ZERO;
+    let (mut c, mut s) = (Wide::ZERO, Wide::ZERO);
+    for l in 0..LANES {
+        let b = &state[idx[l] as usize];
+        dp.x.0[l] = b.dp.x;
+        dp.y.0[l] = b.dp.y;
+        c.0[l] = b.dq.c;
+        s.0[l] = b.dq.s;
+    }
+    (dp, c, s)
 }
 
 #[inline(always)]
-fn solve_contact<S: Scalar>(
-    c: &mut Contact<S>,
-    bodies: &mut Bodies<S>,
-    dp: &[Vec2<S>],
-    dq: &[Rot<S>],
-    k: &SoftStep<S>,
-    relax: bool,
-) {
-    let (zero, one) = (S::ZERO, S::ONE);
-    let wall = c.is_wall();
-    let (a, b) = (c.a as usize, c.b as usize);
-    let (mut va, mut vb, mut wa, mut wb) = (
-        bodies.vel[a],
-        bodies.vel[b],
-        bodies.angvel[a],
-        bodies.angvel[b],
-    );
-    let soft = if relax {
-        Softness {
-            bias_rate: zero,
-            mass_scale: one,
-            impulse_scale: zero,
+fn scatter_v<S: Scalar>(state: &mut [BodyState<S>], idx: &[u32; LANES], v: WideVec<S>, w: Wide<S>) {
+    for l in 0..LANES {
+        let s = &mut state[idx[l] as usize];
+        s.v = Vec2::new(v.x.0[l], v.y.0[l]);
+        s.w = w.0[l];
+    }
+}
+
+impl<S: Scalar> Constraints<S> {
+    /// Colour the prepared contacts (see [`colour`]) and pack them into batches: per colour,
+    /// its contacts of each [`Kind`] in key order, [`LANES`] at a time; the overflow colour
+    /// one contact per batch. `bodies` is the number of particles; the state the passes get
+    /// must hold them, the box, and one scratch body.
+    pub fn build(&mut self, contacts: &[Contact<S>], bodies: usize) {
+        colour(
+            contacts,
+            bodies,
+            &mut self.masks,
+            &mut self.colours,
+            &mut self.order,
+        );
+        self.batches.clear();
+        self.loc.clear();
+        self.loc.resize(contacts.len(), (0, 0));
+        let scratch = bodies as u32 + 1;
+        let mut start = 0;
+        while start < self.order.len() {
+            let col = self.colours[self.order[start] as usize];
+            let mut end = start + 1;
+            while end < self.order.len() && self.colours[self.order[end] as usize] == col {
+                end += 1;
+            }
+            let width = if col == OVERFLOW { 1 } else { LANES };
+            for kind in [Kind::One, Kind::Two, Kind::Block] {
+                self.run.clear();
+                self.run.extend(
+                    self.order[start..end]
+                        .iter()
+                        .copied()
+                        .filter(|&i| Kind::of(&contacts[i as usize]) == kind),
+                );
+                for chunk in self.run.chunks(width) {
+                    let mut g = Batch {
+                        kind,
+                        a: [scratch; LANES],
+                        b: [scratch; LANES],
+                        b_store: [scratch; LANES],
+                        contact: [u32::MAX; LANES],
+                        ..Default::default()
+                    };
+                    for (l, &i) in chunk.iter().enumerate() {
+                        self.loc[i as usize] = (self.batches.len() as u32, l as u8);
+                        pack(&mut g, l, i, &contacts[i as usize]);
+                    }
+                    self.batches.push(g);
+                }
+            }
+            start = end;
         }
-    } else {
-        k.softness
-    };
-    let n = c.normal;
-    let qa = dq[a];
-    let qb = dq[b];
-    let s0 = n.dot(dp[b] - dp[a]);
-    let separation = |cp: &ContactPoint<S>| {
-        let side_b = if wall {
-            cp.nr_b
+    }
+
+    /// The accumulated impulses back into the contact cache (after the step).
+    pub fn store_impulses(&self, contacts: &mut [Contact<S>]) {
+        for g in &self.batches {
+            for l in 0..LANES {
+                let Some(c) = contacts.get_mut(g.contact[l] as usize) else {
+                    continue;
+                };
+                for (cp, p) in c.points[..g.kind.points()].iter_mut().zip(&g.p) {
+                    cp.normal_impulse = p.normal_impulse.0[l];
+                    cp.tangent_impulse = p.tangent_impulse.0[l];
+                    cp.total_normal_impulse = p.total_normal_impulse.0[l];
+                }
+            }
+        }
+    }
+
+    /// Apply the accumulated impulses (at the start of every sub-step), in solve order.
+    pub fn warm_start(&mut self, state: &mut [BodyState<S>]) {
+        for g in &mut self.batches {
+            let (mut va, mut wa) = gather_v(state, &g.a);
+            let (mut vb, mut wb) = gather_v(state, &g.b);
+            for p in &mut g.p[..g.kind.points()] {
+                p.total_normal_impulse += p.normal_impulse;
+                let (ln, lt) = (p.normal_impulse, p.tangent_impulse);
+                va -= g.n_a.scale(ln) + g.t_a.scale(lt);
+                vb += g.n_b.scale(ln) + g.t_b.scale(lt);
+                wa -= p.wn_a * ln + p.wt_a * lt;
+                wb += p.wn_b * ln + p.wt_b * lt;
+            }
+            scatter_v(state, &g.a, va, wa);
+            scatter_v(state, &g.b_store, vb, wb);
+        }
+    }
+
+    /// One pass over all contacts in solve order: the soft solve (`RELAX == false`) or the
+    /// relax pass with friction (`RELAX == true`), with each body's displacement and rotation
+    /// since the start of the step in `state`.
+    ///
+    /// Algorithm (Box2D v3 `b2SolveContactsTask`), per contact and point, lane by lane:
+    ///
+    /// ```text
+    /// s  = n·(dp_b − dp_a + q_b r_b − q_a r_a) + base            current separation
+    /// s > 0:          bias = s/h,                    mass scale 1,  impulse scale 0
+    /// soft solve:     bias = max(rate·s, −speed),    mass scale a₂a₃, impulse scale a₃
+    /// relax:          bias = 0,                      mass scale 1,  impulse scale 0
+    /// vn = n·(v_b − v_a) + ω_b (r_b × n) − ω_a (r_a × n)
+    /// λ' = max(λ − m_n (scale·vn + bias) − impulse_scale·λ, 0); apply λ' − λ along n
+    /// relax only, then per point: λt' = clamp(λt − m_t vt, ±μλ); apply λt' − λt along t
+    /// ```
+    ///
+    /// `n·(q r) = c·(n·r) + s·(r × n)` for a rotation `q = (c, s)`, so with `n·r` and `r × n`
+    /// precomputed the separation costs 4 products per point and 2 per contact. Contacts with
+    /// the box use its side as it is (`n·r_b`, the box does not rotate) and do not change its
+    /// velocity.
+    pub fn solve<const RELAX: bool>(&mut self, state: &mut [BodyState<S>], k: &SoftStep<S>) {
+        let (zero, one) = (Wide::ZERO, Wide::splat(S::ONE));
+        let soft = if RELAX {
+            Softness {
+                bias_rate: S::ZERO,
+                mass_scale: S::ONE,
+                impulse_scale: S::ZERO,
+            }
         } else {
-            qb.c * cp.nr_b + qb.s * cp.rn_b
+            k.softness
         };
-        s0 + cp.adjusted_separation + side_b - (qa.c * cp.nr_a + qa.s * cp.rn_a)
-    };
-    let count = c.count as usize;
-    if relax && c.block {
-        // Both normal impulses at once (the 2.x block LCP) for the targets v_n ≥ −s/h
-        // (speculative) or v_n ≥ 0.
-        let mut target = [zero; 2];
-        for (t, cp) in target.iter_mut().zip(&c.points) {
-            let s = separation(cp);
-            if s > zero {
-                *t = -(s * k.inv_h);
+        let (bias_rate, soft_mass, soft_impulse) = (
+            Wide::splat(soft.bias_rate),
+            Wide::splat(soft.mass_scale),
+            Wide::splat(soft.impulse_scale),
+        );
+        let min_bias = Wide::splat(-k.contact_speed);
+        let inv_h = Wide::splat(k.inv_h);
+        for g in &mut self.batches {
+            let wall = g.wall;
+            let (mut va, mut wa) = gather_v(state, &g.a);
+            let (mut vb, mut wb) = gather_v(state, &g.b);
+            let (dpa, qac, qas) = gather_motion(state, &g.a);
+            let (dpb, qbc, qbs) = gather_motion(state, &g.b);
+            let n = g.n;
+            let s0 = n.dot(dpb - dpa);
+            let separation = |p: &Point<S>| {
+                let side_b = Wide::select(wall, p.nr_b, qbc * p.nr_b + qbs * p.rn_b);
+                s0 + p.base + side_b - (qac * p.nr_a + qas * p.rn_a)
+            };
+            let count = g.kind.points();
+            if RELAX && g.kind == Kind::Block {
+                // Both normal impulses at once (the 2.x block LCP) for the targets v_n ≥ −s/h
+                // (speculative) or v_n ≥ 0.
+                let target = [0, 1].map(|j| {
+                    let s = separation(&g.p[j]);
+                    Wide::select(s.gt(zero), -(s * inv_h), zero)
+                });
+                let x = block_lcp(g, target, &mut va, &mut vb, &mut wa, &mut wb);
+                for (p, x) in g.p.iter_mut().zip(x) {
+                    p.total_normal_impulse += x - p.normal_impulse;
+                    p.normal_impulse = x;
+                }
+            } else {
+                for p in &mut g.p[..count] {
+                    let s = separation(p);
+                    // Both biases, then a select: whether a point is speculative is data.
+                    let speculative_bias = s * inv_h;
+                    let soft_bias = (bias_rate * s).max(min_bias);
+                    let speculative = s.gt(zero);
+                    let bias = Wide::select(speculative, speculative_bias, soft_bias);
+                    let mass_scale = Wide::select(speculative, one, soft_mass);
+                    let impulse_scale = Wide::select(speculative, zero, soft_impulse);
+                    let vn = n.dot(vb - va) + wb * p.rn_b - wa * p.rn_a;
+                    let old = p.normal_impulse;
+                    let new =
+                        (old - p.normal_mass * (mass_scale * vn + bias) - impulse_scale * old)
+                            .max(zero);
+                    let lambda = new - old;
+                    p.normal_impulse = new;
+                    p.total_normal_impulse += lambda;
+                    va -= g.n_a.scale(lambda);
+                    wa -= p.wn_a * lambda;
+                    vb = WideVec::select(wall, vb, vb + g.n_b.scale(lambda));
+                    wb = Wide::select(wall, wb, wb + p.wn_b * lambda);
+                }
             }
+            if RELAX {
+                let t = n.rperp();
+                for p in &mut g.p[..count] {
+                    let vt = t.dot(vb - va) + wb * p.rt_b - wa * p.rt_a;
+                    let max_f = g.friction * p.normal_impulse;
+                    let new = (p.tangent_impulse - p.tangent_mass * vt).clamp(-max_f, max_f);
+                    let lambda = new - p.tangent_impulse;
+                    p.tangent_impulse = new;
+                    va -= g.t_a.scale(lambda);
+                    wa -= p.wt_a * lambda;
+                    vb = WideVec::select(wall, vb, vb + g.t_b.scale(lambda));
+                    wb = Wide::select(wall, wb, wb + p.wt_b * lambda);
+                }
+            }
+            scatter_v(state, &g.a, va, wa);
+            scatter_v(state, &g.b_store, vb, wb);
         }
-        let old = [c.points[0].normal_impulse, c.points[1].normal_impulse];
-        solver::block_solve(c, target, &mut va, &mut vb, &mut wa, &mut wb);
-        for (cp, o) in c.points.iter_mut().zip(old) {
-            cp.total_normal_impulse += cp.normal_impulse - o;
-        }
-    } else {
-        let min_bias = -k.contact_speed;
-        for cp in &mut c.points[..count] {
-            let s = separation(cp);
-            // Both biases, then a select: whether a point is speculative is data, and a
-            // mispredicted branch costs more than the product.
-            let speculative_bias = s * k.inv_h;
-            let soft_bias = (soft.bias_rate * s).max(min_bias);
-            let speculative = s > zero;
-            let bias = if speculative {
-                speculative_bias
-            } else {
-                soft_bias
+    }
+
+    /// The restitution pass after the last sub-step (Box2D v3 `b2ApplyRestitutionTask`), one
+    /// contact at a time in key order: a point that approached faster than `threshold` at the
+    /// start of the step and pushed during it gets the normal velocity `−ε · v_n(start)`,
+    /// within λ ≥ 0.
+    pub fn restitution(&mut self, state: &mut [BodyState<S>], threshold: S) {
+        for &(gi, l) in &self.loc {
+            let g = &mut self.batches[gi as usize];
+            let l = l as usize;
+            let e = g.restitution.0[l];
+            if e == S::ZERO {
+                continue;
+            }
+            let (a, b) = (g.a[l] as usize, g.b[l] as usize);
+            let (mut va, mut vb, mut wa, mut wb) = (state[a].v, state[b].v, state[a].w, state[b].w);
+            let lane = |w: &WideVec<S>| Vec2::new(w.x.0[l], w.y.0[l]);
+            let n = lane(&g.n);
+            let (n_a, n_b) = (lane(&g.n_a), lane(&g.n_b));
+            let count = g.kind.points();
+            let hit = |p: &Point<S>| {
+                p.approach.0[l] <= -threshold && p.total_normal_impulse.0[l] != S::ZERO
             };
-            let mass_scale = if speculative { one } else { soft.mass_scale };
-            let impulse_scale = if speculative {
-                zero
+            let mut touched = false;
+            if g.kind == Kind::Block && hit(&g.p[0]) && hit(&g.p[1]) {
+                // Both points rebound together (the 2.x block LCP with targets −ε·v_n(start)).
+                touched = true;
+                let target = [0, 1].map(|j| -(e * g.p[j].approach.0[l]));
+                let dirs = solver::BlockDirs {
+                    n,
+                    n_a,
+                    n_b,
+                    k: g.k.map(|k| k.0[l]),
+                    inv_k: g.inv_k.map(|k| k.0[l]),
+                };
+                let points = [0, 1].map(|j| {
+                    let p = &g.p[j];
+                    solver::BlockPoint {
+                        rn_a: p.rn_a.0[l],
+                        rn_b: p.rn_b.0[l],
+                        wn_a: p.wn_a.0[l],
+                        wn_b: p.wn_b.0[l],
+                        normal_mass: p.normal_mass.0[l],
+                        normal_impulse: p.normal_impulse.0[l],
+                    }
+                });
+                let (x1, x2) =
+                    solver::block_lcp(&dirs, points, target, &mut va, &mut vb, &mut wa, &mut wb);
+                g.p[0].normal_impulse.0[l] = x1;
+                g.p[1].normal_impulse.0[l] = x2;
             } else {
-                soft.impulse_scale
-            };
-            let vn = n.dot(vb - va) + wb * cp.rn_b - wa * cp.rn_a;
-            let old = cp.normal_impulse;
-            let new =
-                (old - cp.normal_mass * (mass_scale * vn + bias) - impulse_scale * old).max(zero);
-            let lambda = new - old;
-            cp.normal_impulse = new;
-            cp.total_normal_impulse += lambda;
-            va -= c.n_a.scale(lambda);
-            wa -= cp.wn_a * lambda;
-            if !wall {
-                vb += c.n_b.scale(lambda);
-                wb += cp.wn_b * lambda;
+                for j in 0..count {
+                    if !hit(&g.p[j]) {
+                        continue;
+                    }
+                    touched = true;
+                    let p = &mut g.p[j];
+                    let vn = n.dot(vb - va) + wb * p.rn_b.0[l] - wa * p.rn_a.0[l];
+                    let old = p.normal_impulse.0[l];
+                    let new = (old - p.normal_mass.0[l] * (vn + e * p.approach.0[l])).max(S::ZERO);
+                    let lambda = new - old;
+                    p.normal_impulse.0[l] = new;
+                    va -= n_a.scale(lambda);
+                    vb += n_b.scale(lambda);
+                    wa -= p.wn_a.0[l] * lambda;
+                    wb += p.wn_b.0[l] * lambda;
+                }
+            }
+            if touched {
+                state[a].v = va;
+                state[a].w = wa;
+                state[b].v = vb;
+                state[b].w = wb;
             }
         }
     }
-    if relax {
-        let t = n.rperp();
-        for cp in &mut c.points[..count] {
-            let vt = t.dot(vb - va) + wb * cp.rt_b - wa * cp.rt_a;
-            let max_f = c.friction * cp.normal_impulse;
-            let new = (cp.tangent_impulse - cp.tangent_mass * vt).clamp(-max_f, max_f);
-            let lambda = new - cp.tangent_impulse;
-            cp.tangent_impulse = new;
-            va -= c.t_a.scale(lambda);
-            wa -= cp.wt_a * lambda;
-            if !wall {
-                vb += c.t_b.scale(lambda);
-                wb += cp.wt_b * lambda;
-            }
-        }
-    }
-    bodies.vel[a] = va;
-    bodies.angvel[a] = wa;
+}
+
+/// Contact `i` of the cache into lane `l` of a batch.
+fn pack<S: Scalar>(g: &mut Batch<S>, l: usize, i: u32, c: &Contact<S>) {
+    let wall = c.is_wall();
+    g.a[l] = c.a;
+    g.b[l] = c.b;
     if !wall {
-        bodies.vel[b] = vb;
-        bodies.angvel[b] = wb;
+        g.b_store[l] = c.b;
     }
+    g.contact[l] = i;
+    g.wall[l] = wall;
+    let put = |w: &mut WideVec<S>, v: Vec2<S>| {
+        w.x.0[l] = v.x;
+        w.y.0[l] = v.y;
+    };
+    put(&mut g.n, c.normal);
+    put(&mut g.n_a, c.n_a);
+    put(&mut g.n_b, c.n_b);
+    put(&mut g.t_a, c.t_a);
+    put(&mut g.t_b, c.t_b);
+    g.friction.0[l] = c.friction;
+    g.restitution.0[l] = c.restitution;
+    for (k, &v) in g.k.iter_mut().zip(&c.k) {
+        k.0[l] = v;
+    }
+    for (k, &v) in g.inv_k.iter_mut().zip(&c.inv_k) {
+        k.0[l] = v;
+    }
+    for (p, cp) in g.p.iter_mut().zip(&c.points[..c.count as usize]) {
+        p.rn_a.0[l] = cp.rn_a;
+        p.rn_b.0[l] = cp.rn_b;
+        p.nr_a.0[l] = cp.nr_a;
+        p.nr_b.0[l] = cp.nr_b;
+        p.base.0[l] = cp.adjusted_separation;
+        p.normal_mass.0[l] = cp.normal_mass;
+        p.wn_a.0[l] = cp.wn_a;
+        p.wn_b.0[l] = cp.wn_b;
+        p.normal_impulse.0[l] = cp.normal_impulse;
+        p.total_normal_impulse.0[l] = cp.total_normal_impulse;
+        p.rt_a.0[l] = cp.rt_a;
+        p.rt_b.0[l] = cp.rt_b;
+        p.tangent_mass.0[l] = cp.tangent_mass;
+        p.wt_a.0[l] = cp.wt_a;
+        p.wt_b.0[l] = cp.wt_b;
+        p.tangent_impulse.0[l] = cp.tangent_impulse;
+        p.approach.0[l] = cp.velocity_bias;
+    }
+}
+
+/// The 2.x two-point LCP (`solver::block_lcp`) lane by lane, with selects in place of its
+/// enumeration's early exits (each lane takes the first valid case, as the scalar code does):
+/// applies the change of the two normal impulses to the velocities (a wall contact's B side
+/// changes by exact zeros and is not stored) and returns the new impulses.
+#[inline(always)]
+fn block_lcp<S: Scalar>(
+    g: &Batch<S>,
+    bias: [Wide<S>; 2],
+    va: &mut WideVec<S>,
+    vb: &mut WideVec<S>,
+    wa: &mut Wide<S>,
+    wb: &mut Wide<S>,
+) -> [Wide<S>; 2] {
+    let z = Wide::ZERO;
+    let [p1, p2] = &g.p;
+    let (a1, a2) = (p1.normal_impulse, p2.normal_impulse);
+    let dv = g.n.dot(*vb - *va);
+    let vn1 = dv + *wb * p1.rn_b - *wa * p1.rn_a;
+    let vn2 = dv + *wb * p2.rn_b - *wa * p2.rn_a;
+    let [k11, k12, k22] = g.k;
+    let [i11, i12, i21, i22] = g.inv_k;
+    let bx = vn1 - bias[0] - (k11 * a1 + k12 * a2);
+    let by = vn2 - bias[1] - (k12 * a1 + k22 * a2);
+    // Both active; point 1 only; point 2 only; neither; else keep the impulses.
+    let both = (-(i11 * bx + i12 * by), -(i21 * bx + i22 * by));
+    let ok_both = wide::and(both.0.ge(z), both.1.ge(z));
+    let only1 = -(p1.normal_mass * bx);
+    let ok1 = wide::and(only1.ge(z), (k12 * only1 + by).ge(z));
+    let only2 = -(p2.normal_mass * by);
+    let ok2 = wide::and(only2.ge(z), (k12 * only2 + bx).ge(z));
+    let ok0 = wide::and(bx.ge(z), by.ge(z));
+    let x1 = Wide::select(
+        ok_both,
+        both.0,
+        Wide::select(ok1, only1, Wide::select(ok2, z, Wide::select(ok0, z, a1))),
+    );
+    let x2 = Wide::select(
+        ok_both,
+        both.1,
+        Wide::select(ok1, z, Wide::select(ok2, only2, Wide::select(ok0, z, a2))),
+    );
+    let (d1, d2) = (x1 - a1, x2 - a2);
+    let d = d1 + d2;
+    *va -= g.n_a.scale(d);
+    *vb += g.n_b.scale(d);
+    *wa -= p1.wn_a * d1 + p2.wn_a * d2;
+    *wb += p1.wn_b * d1 + p2.wn_b * d2;
+    [x1, x2]
 }
 
 /// The greedy graph colouring of Box2D v3 (`constraint_graph.c`, `b2AssignJointColor` and
@@ -350,7 +731,6 @@ pub fn colour<S: Scalar>(
     colours: &mut Vec<u8>,
     order: &mut Vec<u32>,
 ) {
-    const OVERFLOW: u8 = 64;
     masks.clear();
     masks.resize(bodies, 0);
     colours.clear();
@@ -382,61 +762,6 @@ pub fn colour<S: Scalar>(
     for (i, &col) in colours.iter().enumerate() {
         order[start[col as usize] as usize] = i as u32;
         start[col as usize] += 1;
-    }
-}
-
-/// The restitution pass after the last sub-step (Box2D v3 `b2ApplyRestitutionTask`): a point
-/// that approached faster than `threshold` at the start of the step and pushed during it gets
-/// the normal velocity `−ε · v_n(start)`, within λ ≥ 0.
-pub fn restitution<S: Scalar>(contacts: &mut [Contact<S>], bodies: &mut Bodies<S>, threshold: S) {
-    for c in contacts.iter_mut() {
-        if c.restitution == S::ZERO {
-            continue;
-        }
-        let (a, b) = (c.a as usize, c.b as usize);
-        let (mut va, mut vb, mut wa, mut wb) = (
-            bodies.vel[a],
-            bodies.vel[b],
-            bodies.angvel[a],
-            bodies.angvel[b],
-        );
-        let n = c.normal;
-        let hit = |cp: &crate::contact::ContactPoint<S>| {
-            cp.velocity_bias <= -threshold && cp.total_normal_impulse != S::ZERO
-        };
-        let mut touched = false;
-        if c.block && hit(&c.points[0]) && hit(&c.points[1]) {
-            // Both points rebound together (the 2.x block LCP with targets −ε·v_n(start)).
-            touched = true;
-            let target = [
-                -(c.restitution * c.points[0].velocity_bias),
-                -(c.restitution * c.points[1].velocity_bias),
-            ];
-            solver::block_solve(c, target, &mut va, &mut vb, &mut wa, &mut wb);
-        } else {
-            for cp in &mut c.points[..c.count as usize] {
-                if !hit(cp) {
-                    continue;
-                }
-                touched = true;
-                let approach = cp.velocity_bias;
-                let vn = n.dot(vb - va) + wb * cp.rn_b - wa * cp.rn_a;
-                let old = cp.normal_impulse;
-                let new = (old - cp.normal_mass * (vn + c.restitution * approach)).max(S::ZERO);
-                let lambda = new - old;
-                cp.normal_impulse = new;
-                va -= c.n_a.scale(lambda);
-                vb += c.n_b.scale(lambda);
-                wa -= cp.wn_a * lambda;
-                wb += cp.wn_b * lambda;
-            }
-        }
-        if touched {
-            bodies.vel[a] = va;
-            bodies.angvel[a] = wa;
-            bodies.vel[b] = vb;
-            bodies.angvel[b] = wb;
-        }
     }
 }
 

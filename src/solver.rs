@@ -280,9 +280,63 @@ pub(crate) fn block_solve<S: Scalar>(
     wa: &mut S,
     wb: &mut S,
 ) {
-    let n = c.normal;
-    let z = S::ZERO;
     let [p1, p2] = &mut c.points;
+    let dirs = BlockDirs {
+        n: c.normal,
+        n_a: c.n_a,
+        n_b: c.n_b,
+        k: c.k,
+        inv_k: c.inv_k,
+    };
+    let point = |p: &crate::contact::ContactPoint<S>| BlockPoint {
+        rn_a: p.rn_a,
+        rn_b: p.rn_b,
+        wn_a: p.wn_a,
+        wn_b: p.wn_b,
+        normal_mass: p.normal_mass,
+        normal_impulse: p.normal_impulse,
+    };
+    let (x1, x2) = block_lcp(&dirs, [point(p1), point(p2)], bias, va, vb, wa, wb);
+    p1.normal_impulse = x1;
+    p2.normal_impulse = x2;
+}
+
+/// What the two-point LCP reads of a contact: the normal, the mass-weighted normals and the
+/// block matrices `K = [[k11, k12], [k12, k22]]`, `K⁻¹` (row-major).
+#[derive(Copy, Clone, Debug, Default, PartialEq)]
+pub(crate) struct BlockDirs<S> {
+    pub n: Vec2<S>,
+    pub n_a: Vec2<S>,
+    pub n_b: Vec2<S>,
+    pub k: [S; 3],
+    pub inv_k: [S; 4],
+}
+
+/// What the two-point LCP reads of one point.
+#[derive(Copy, Clone, Debug, Default, PartialEq)]
+pub(crate) struct BlockPoint<S> {
+    pub rn_a: S,
+    pub rn_b: S,
+    pub wn_a: S,
+    pub wn_b: S,
+    pub normal_mass: S,
+    pub normal_impulse: S,
+}
+
+/// The two-point normal LCP on plain values (both solvers' layouts call it): applies the
+/// change of the two normal impulses to the velocities and returns the new impulses.
+#[inline(always)]
+pub(crate) fn block_lcp<S: Scalar>(
+    c: &BlockDirs<S>,
+    [p1, p2]: [BlockPoint<S>; 2],
+    bias: [S; 2],
+    va: &mut Vec2<S>,
+    vb: &mut Vec2<S>,
+    wa: &mut S,
+    wb: &mut S,
+) -> (S, S) {
+    let n = c.n;
+    let z = S::ZERO;
     let (a1, a2) = (p1.normal_impulse, p2.normal_impulse);
     let dv = n.dot(*vb - *va);
     let vn1 = dv + *wb * p1.rn_b - *wa * p1.rn_a;
@@ -323,8 +377,7 @@ pub(crate) fn block_solve<S: Scalar>(
     *vb += c.n_b.scale(d);
     *wa -= p1.wn_a * d1 + p2.wn_a * d2;
     *wb += p1.wn_b * d1 + p2.wn_b * d2;
-    p1.normal_impulse = x1;
-    p2.normal_impulse = x2;
+    (x1, x2)
 }
 
 /// One sweep of position correction. `dp`, `dq`: each body's displacement and rotation since

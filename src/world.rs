@@ -182,16 +182,15 @@ impl std::error::Error for StepError {}
 
 /// Buffers reused from step to step (not simulation state).
 #[derive(Clone, Debug, Default)]
-struct Scratch<S> {
+struct Scratch<S: Scalar> {
     sap: SweepAndPrune,
     pairs: Vec<u64>,
     next: Vec<Contact<S>>,
     dp: Vec<Vec2<S>>,
     dq: Vec<Rot<S>>,
-    /// Soft step: the colouring's per-body masks, per-contact colours and solve order.
-    masks: Vec<u64>,
-    colours: Vec<u8>,
-    order: Vec<u32>,
+    /// Soft step: this step's constraints in solve order, and the bodies' packed state.
+    soft: soft::Constraints<S>,
+    state: Vec<soft::BodyState<S>>,
 }
 
 /// The simulated system: particles in a box. See the module docs.
@@ -454,67 +453,57 @@ impl<S: Scalar> World<S> {
         let max_w = params.max_rotation * self.inv_dt;
         let box_dy = motion.velocity * h;
         let sc = &mut self.scratch;
-        sc.dp.clear();
-        sc.dp.resize(n + 1, Vec2::ZERO);
-        sc.dq.clear();
-        sc.dq.resize(n + 1, Rot::IDENTITY);
-        let mut bodies = Bodies {
+        let bodies = Bodies {
             vel: &mut self.vel,
             angvel: &mut self.angvel,
             inv_mass: &self.inv_mass,
             inv_inertia: &self.inv_inertia,
         };
         soft::prestep(&mut self.contacts, &self.pos, &bodies, params.block_solver);
-        soft::colour(
-            &self.contacts,
-            n,
-            &mut sc.masks,
-            &mut sc.colours,
-            &mut sc.order,
-        );
-        let order = &sc.order;
+        sc.soft.build(&self.contacts, n);
+        sc.state.clear();
+        sc.state.extend((0..=n).map(|i| soft::BodyState {
+            v: self.vel[i],
+            w: self.angvel[i],
+            dp: Vec2::ZERO,
+            dq: Rot::IDENTITY,
+        }));
+        // The scratch body the batches' idle lanes and wall contacts' box side write to.
+        sc.state.push(soft::BodyState::default());
+        let state = &mut sc.state;
         for _ in 0..k.substeps {
-            for v in &mut bodies.vel[..n] {
-                *v += gh;
+            for s in &mut state[..n] {
+                s.v += gh;
             }
-            soft::warm_start(&mut self.contacts, order, &mut bodies);
-            soft::solve(
-                &mut self.contacts,
-                order,
-                &mut bodies,
-                &sc.dp,
-                &sc.dq,
-                &k,
-                false,
-            );
-            for i in 0..n {
-                let mut v = bodies.vel[i];
+            sc.soft.warm_start(state);
+            sc.soft.solve::<false>(state, &k);
+            for s in &mut state[..n] {
+                let mut v = s.v;
                 if v.max_abs() > max_v || v.length_squared() > max_v2 {
                     v = v.scale(max_v.divide(v.length()));
-                    bodies.vel[i] = v;
+                    s.v = v;
                 }
-                let w = bodies.angvel[i].clamp(-max_w, max_w);
-                bodies.angvel[i] = w;
-                sc.dp[i] += v.scale(h);
-                sc.dq[i] = sc.dq[i].nudge(w * h).renormalized();
+                let w = s.w.clamp(-max_w, max_w);
+                s.w = w;
+                s.dp += v.scale(h);
+                s.dq = s.dq.nudge(w * h).renormalized();
             }
-            sc.dp[n].y += box_dy;
-            soft::solve(
-                &mut self.contacts,
-                order,
-                &mut bodies,
-                &sc.dp,
-                &sc.dq,
-                &k,
-                true,
-            );
+            state[n].dp.y += box_dy;
+            sc.soft.solve::<true>(state, &k);
         }
-        soft::restitution(
-            &mut self.contacts,
-            &mut bodies,
-            params.restitution_threshold,
-        );
-        sc.dp[n] = Vec2::new(S::ZERO, motion.y_end - self.container.y);
+        sc.soft.restitution(state, params.restitution_threshold);
+        sc.soft.store_impulses(&mut self.contacts);
+        sc.dp.clear();
+        sc.dq.clear();
+        for (i, s) in state[..n].iter().enumerate() {
+            self.vel[i] = s.v;
+            self.angvel[i] = s.w;
+            sc.dp.push(s.dp);
+            sc.dq.push(s.dq);
+        }
+        sc.dp
+            .push(Vec2::new(S::ZERO, motion.y_end - self.container.y));
+        sc.dq.push(Rot::IDENTITY);
     }
 
     /// Build this step's contact list (sorted by key) and warm-start it from the last one.

@@ -27,6 +27,7 @@ mod fx;
 pub mod rot;
 pub mod trig;
 pub mod vec2;
+pub mod wide;
 
 use core::fmt::{Debug, Display};
 use core::ops::{Add, AddAssign, Mul, MulAssign, Neg, Sub, SubAssign};
