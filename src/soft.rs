@@ -384,19 +384,20 @@ impl<S: Scalar> Constraints<S> {
                         .filter(|&i| Kind::of(&contacts[i as usize]) == kind),
                 );
                 for chunk in self.run.chunks(width) {
-                    let mut g = Batch {
-                        kind,
-                        a: [scratch; LANES],
-                        b: [scratch; LANES],
-                        b_store: [scratch; LANES],
-                        contact: [u32::MAX; LANES],
-                        ..Default::default()
-                    };
+                    // Filled in place: a batch is ≈ 2 KB, and building one on the stack cost
+                    // a copy of it per batch.
+                    let at = self.batches.len() as u32;
+                    self.batches.push(Batch::default());
+                    let g = &mut self.batches[at as usize];
+                    g.kind = kind;
+                    g.a = [scratch; LANES];
+                    g.b = [scratch; LANES];
+                    g.b_store = [scratch; LANES];
+                    g.contact = [u32::MAX; LANES];
                     for (l, &i) in chunk.iter().enumerate() {
-                        self.loc[i as usize] = (self.batches.len() as u32, l as u8);
-                        pack(&mut g, l, i, &contacts[i as usize]);
+                        self.loc[i as usize] = (at, l as u8);
+                        pack(g, l, i, &contacts[i as usize]);
                     }
-                    self.batches.push(g);
                 }
             }
             start = end;
