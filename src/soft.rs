@@ -261,15 +261,16 @@ struct Point<S> {
 }
 
 /// Up to [`LANES`] contacts of one colour and one [`Kind`], solved in lockstep. An idle lane
-/// (the colour had fewer contacts left) reads and writes the scratch body after the box, with
-/// all coefficients zero.
+/// (the colour had fewer contacts of that kind left) reads and writes the scratch body after
+/// the box, with all coefficients zero.
 #[derive(Copy, Clone, Debug, Default, PartialEq)]
 struct Batch<S> {
     kind: Kind,
     a: [u32; LANES],
     b: [u32; LANES],
-    /// Where lane B's velocity is written: `b`, or the scratch body for a wall contact (the
-    /// box's velocity is the planned motion; contacts never change it) and an idle lane.
+    /// Where the sub-step passes write lane B's velocity: `b`, or the scratch body for a wall
+    /// contact (the box moves as planned; the sub-step passes never change its velocity) and
+    /// an idle lane.
     b_store: [u32; LANES],
     /// The contact in the cache per lane (`u32::MAX`: idle).
     contact: [u32; LANES],
@@ -353,7 +354,7 @@ fn scatter_v<S: Scalar>(state: &mut [BodyState<S>], idx: &[u32; LANES], v: WideV
 impl<S: Scalar> Constraints<S> {
     /// Colour the prepared contacts (see [`colour`]) and pack them into batches: per colour,
     /// its contacts of each [`Kind`] in key order, [`LANES`] at a time; the overflow colour
-    /// one contact per batch. `bodies` is the number of particles; the state the passes get
+    /// one contact per batch, in key order. `bodies` is the number of particles; the state the passes get
     /// must hold them, the box, and one scratch body.
     pub fn build(&mut self, contacts: &[Contact<S>], bodies: usize) {
         colour(
@@ -374,14 +375,21 @@ impl<S: Scalar> Constraints<S> {
             while end < self.order.len() && self.colours[self.order[end] as usize] == col {
                 end += 1;
             }
+            // Per kind in key order, LANES at a time; the overflow colour's contacts, which may
+            // share particles, one per batch in the colouring's (key) order, whatever their kind.
+            let kinds: &[Option<Kind>] = if col == OVERFLOW {
+                &[None]
+            } else {
+                &[Some(Kind::One), Some(Kind::Two), Some(Kind::Block)]
+            };
             let width = if col == OVERFLOW { 1 } else { LANES };
-            for kind in [Kind::One, Kind::Two, Kind::Block] {
+            for &kind in kinds {
                 self.run.clear();
                 self.run.extend(
                     self.order[start..end]
                         .iter()
                         .copied()
-                        .filter(|&i| Kind::of(&contacts[i as usize]) == kind),
+                        .filter(|&i| kind.is_none_or(|k| Kind::of(&contacts[i as usize]) == k)),
                 );
                 for chunk in self.run.chunks(width) {
                     // Filled in place: a batch is ≈ 2 KB, and building one on the stack cost
@@ -389,7 +397,7 @@ impl<S: Scalar> Constraints<S> {
                     let at = self.batches.len() as u32;
                     self.batches.push(Batch::default());
                     let g = &mut self.batches[at as usize];
-                    g.kind = kind;
+                    g.kind = kind.unwrap_or_else(|| Kind::of(&contacts[chunk[0] as usize]));
                     g.a = [scratch; LANES];
                     g.b = [scratch; LANES];
                     g.b_store = [scratch; LANES];
@@ -770,6 +778,86 @@ pub fn colour<S: Scalar>(
 mod tests {
     use super::*;
     use crate::num::Fx;
+
+    /// Particle 0 touches particles 1..=70 (one or two points, block or not, in turn) and
+    /// particles 1..=10 also touch the floor: six of particle 0's contacts find no free colour.
+    fn crowded_contacts() -> Vec<Contact<Fx>> {
+        let mut cs = Vec::new();
+        for b in 1..=70u32 {
+            let mut c = Contact::<Fx> {
+                a: 0,
+                other: b,
+                b,
+                count: if b % 3 == 0 { 1 } else { 2 },
+                ..Default::default()
+            };
+            c.block = c.count == 2 && b % 2 == 0;
+            cs.push(c);
+        }
+        for a in 1..=10u32 {
+            cs.push(Contact::<Fx> {
+                a,
+                other: crate::contact::WALL_FLOOR,
+                b: 71,
+                count: 1,
+                ..Default::default()
+            });
+        }
+        cs.sort_by_key(|c| c.key());
+        cs
+    }
+
+    #[test]
+    fn batches_share_no_particle_and_the_overflow_colour_keeps_key_order() {
+        let cs = crowded_contacts();
+        let mut k = Constraints::<Fx>::default();
+        k.build(&cs, 71);
+        let overflow: Vec<u32> = k
+            .order
+            .iter()
+            .copied()
+            .filter(|&i| k.colours[i as usize] == OVERFLOW)
+            .collect();
+        assert_eq!(overflow.len(), 6, "70 contacts of one particle, 64 colours");
+        let mut seen = vec![0; cs.len()];
+        let mut in_overflow = Vec::new();
+        for (gi, g) in k.batches.iter().enumerate() {
+            let lanes: Vec<usize> = (0..LANES).filter(|&l| g.contact[l] != u32::MAX).collect();
+            assert!(!lanes.is_empty());
+            let mut touched = Vec::new();
+            for &l in &lanes {
+                let i = g.contact[l] as usize;
+                seen[i] += 1;
+                assert_eq!(k.loc[i], (gi as u32, l as u8));
+                assert_eq!(g.kind, Kind::of(&cs[i]));
+                touched.push(cs[i].a);
+                if !cs[i].is_wall() {
+                    touched.push(cs[i].b);
+                }
+            }
+            let n = touched.len();
+            touched.sort();
+            touched.dedup();
+            assert_eq!(touched.len(), n, "batch {gi} shares a particle");
+            if k.colours[g.contact[lanes[0]] as usize] == OVERFLOW {
+                assert_eq!(lanes, [0], "one overflow contact per batch");
+                in_overflow.push(g.contact[0]);
+            }
+        }
+        assert!(
+            seen.iter().all(|&s| s == 1),
+            "every contact in exactly one lane"
+        );
+        assert_eq!(in_overflow, overflow, "overflow contacts in key order");
+        let kinds: Vec<Kind> = in_overflow
+            .iter()
+            .map(|&i| Kind::of(&cs[i as usize]))
+            .collect();
+        assert!(
+            kinds.contains(&Kind::One) && kinds.contains(&Kind::Block),
+            "{kinds:?}"
+        );
+    }
 
     #[test]
     fn softness_matches_the_closed_form() {

@@ -1,7 +1,7 @@
 //! `Fx`: Q32.32 fixed point, the engine's default scalar: a thin wrapper of
 //! `fixed::types::I32F32` that keeps its representation, conversions and formatting and
-//! replaces its multiplication with an equal but cheaper one (below). All of its arithmetic is
-//! integer arithmetic, so every build on every platform produces the same bits.
+//! replaces its multiplication and division with equal but cheaper ones (below). All of its
+//! arithmetic is integer arithmetic, so every build on every platform produces the same bits.
 //!
 //! # The multiplication
 //!
@@ -12,8 +12,10 @@
 //! fit 64 bits; checked by a debug assertion, which the `checked` test profile turns on, as
 //! `fixed` does). Division likewise keeps `fixed`'s bits through a cheaper instruction
 //! sequence ([`div_bits`]). Measured on 500 hexagons (`examples/profile_step`, fastest of 4
-//! alternating runs): the two together cut a step by ≈ 35 % with the soft step and ≈ 20 %
-//! with the 2.x solver (docs/performance.md).
+//! alternating runs; the numbers are in the message of the commit that made this change): the
+//! two together cut a step by ≈ 35 % with the soft step and ≈ 20 % with the 2.x solver; the
+//! paper protocol's estimate fell by 19–22 % together with the soft step's batches
+//! (docs/performance.md).
 
 use super::Scalar;
 use core::fmt;
@@ -48,7 +50,8 @@ impl Fx {
     }
 
     /// `fixed`'s conversion (integers exactly; floats rounded to nearest, ties to even).
-    /// Panics if the value does not fit.
+    /// A value that does not fit panics with debug assertions on and wraps without them; a
+    /// non-finite float always panics.
     #[inline]
     pub fn from_num<T: fixed::traits::ToFixed>(v: T) -> Fx {
         Fx(I32F32::from_num(v))
@@ -337,32 +340,28 @@ mod tests {
         }
     }
 
-    #[test]
-    fn multiplication_has_fixeds_bits() {
-        // Edge values and a spread of magnitudes and signs, against `fixed`'s own product.
-        let mut xs = vec![
-            0i64,
-            1,
-            -1,
-            2,
-            -2,
-            i32::MAX as i64,
-            i32::MIN as i64,
-            1 << 32,
-        ];
-        xs.extend([
-            -(1i64 << 32),
-            (1 << 40) + 12345,
-            -(1 << 40) - 777,
-            0x7fff_ffff_ffff,
-        ]);
-        let mut r = 0x9e37_79b9_7f4a_7c15u64;
-        for _ in 0..2000 {
+    /// Raw Q32.32 values to test arithmetic on: the edges, then `n` xorshift values shifted
+    /// right by 0 to `max_shift − 1` bits (magnitudes from about `2^(64 − max_shift)` to `2^63`).
+    fn sample_bits(seed: u64, n: usize, max_shift: u64) -> Vec<i64> {
+        let mut xs = vec![0i64, 1, -1, 2, -2, -3, 7, i32::MAX as i64, i32::MIN as i64];
+        xs.extend([1 << 32, -(1 << 32), (1 << 40) + 12345, -(1 << 40) - 777]);
+        xs.extend([0x7fff_ffff_ffff, i64::MAX, i64::MIN + 1]);
+        let mut r = seed;
+        for _ in 0..n {
             r ^= r << 13;
             r ^= r >> 7;
             r ^= r << 17;
-            xs.push((r as i64) >> (r % 40));
+            xs.push((r as i64) >> (r % max_shift));
         }
+        xs
+    }
+
+    #[test]
+    fn multiplication_has_fixeds_bits() {
+        // Edge values and a spread of magnitudes and signs, against `fixed`'s own product
+        // (pairs whose product overflows are skipped: both panic in the checked profile).
+        let xs = sample_bits(0x9e37_79b9_7f4a_7c15, 2000, 40);
+        let mut checked = 0;
         for &a in &xs {
             for &b in xs.iter().step_by(7) {
                 let want = I32F32::from_bits(a).checked_mul(I32F32::from_bits(b));
@@ -371,42 +370,19 @@ mod tests {
                     (Fx::from_bits(a) * Fx::from_bits(b)).to_bits(),
                     want.to_bits()
                 );
+                checked += 1;
             }
         }
+        assert!(checked > 100_000, "{checked}");
+        assert_eq!((Fx::ZERO * Fx::from_bits(i64::MIN)).to_bits(), 0);
     }
 
     #[test]
     fn division_has_fixeds_bits() {
-        let mut xs = vec![
-            1i64,
-            -1,
-            2,
-            -3,
-            7,
-            i32::MAX as i64,
-            i32::MIN as i64,
-            1 << 32,
-        ];
-        xs.extend([
-            -(1i64 << 32),
-            (1 << 40) + 12345,
-            -(1 << 40) - 777,
-            i64::MAX,
-            i64::MIN + 1,
-        ]);
-        let mut r = 0x2545_f491_4f6c_dd1du64;
-        for _ in 0..3000 {
-            r ^= r << 13;
-            r ^= r >> 7;
-            r ^= r << 17;
-            xs.push((r as i64) >> (r % 62));
-        }
+        let xs = sample_bits(0x2545_f491_4f6c_dd1d, 3000, 62);
         let mut checked = 0;
         for &a in &xs {
             for &b in xs.iter().step_by(5) {
-                if b == 0 {
-                    continue;
-                }
                 let Some(want) = I32F32::from_bits(a).checked_div(I32F32::from_bits(b)) else {
                     continue;
                 };
