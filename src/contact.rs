@@ -55,10 +55,6 @@ pub struct ContactPoint<S> {
     /// `separation − n·(r_b − r_a)`: with the bodies' displacements since the start of the
     /// step, gives the current separation without re-running the narrow phase.
     pub adjusted_separation: S,
-    /// Soft step: the normal impulse applied to this point during the step, warm starts
-    /// included (Box2D v3's `totalNormalImpulse`); restitution skips a point that pushed
-    /// nothing.
-    pub total_normal_impulse: S,
 }
 
 /// A touching pair.

@@ -186,7 +186,6 @@ pub fn prestep<S: Scalar>(
             // The approach speed at the start of the step, kept for the restitution pass.
             cp.velocity_bias = n.dot(vb - va) + wb * cp.rn_b - wa * cp.rn_a;
             cp.adjusted_separation = cp.separation - (cp.nr_b - cp.nr_a);
-            cp.total_normal_impulse = S::ZERO;
         }
         if block && c.count == 2 {
             // Ill-conditioned pairs stay two sequential points (Box2D v3 keeps both).
@@ -249,6 +248,9 @@ struct Point<S> {
     wn_a: Wide<S>,
     wn_b: Wide<S>,
     normal_impulse: Wide<S>,
+    /// The normal impulse applied during this step, warm starts included (Box2D v3's
+    /// `totalNormalImpulse`; zero when the batch is built): restitution skips a point that
+    /// pushed nothing. Per-step only, so it never goes back to the cache.
     total_normal_impulse: Wide<S>,
     rt_a: Wide<S>,
     rt_b: Wide<S>,
@@ -422,7 +424,6 @@ impl<S: Scalar> Constraints<S> {
                 for (cp, p) in c.points[..g.kind.points()].iter_mut().zip(&g.p) {
                     cp.normal_impulse = p.normal_impulse.0[l];
                     cp.tangent_impulse = p.tangent_impulse.0[l];
-                    cp.total_normal_impulse = p.total_normal_impulse.0[l];
                 }
             }
         }
@@ -665,7 +666,6 @@ fn pack<S: Scalar>(g: &mut Batch<S>, l: usize, i: u32, c: &Contact<S>) {
         p.wn_a.0[l] = cp.wn_a;
         p.wn_b.0[l] = cp.wn_b;
         p.normal_impulse.0[l] = cp.normal_impulse;
-        p.total_normal_impulse.0[l] = cp.total_normal_impulse;
         p.rt_a.0[l] = cp.rt_a;
         p.rt_b.0[l] = cp.rt_b;
         p.tangent_mass.0[l] = cp.tangent_mass;

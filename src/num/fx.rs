@@ -35,8 +35,6 @@ impl Fx {
     pub const FRAC_1_SQRT_2: Fx = Fx(I32F32::FRAC_1_SQRT_2);
     /// The smallest positive value, 2⁻³².
     pub const DELTA: Fx = Fx(I32F32::DELTA);
-    pub const MAX: Fx = Fx(I32F32::MAX);
-    pub const MIN: Fx = Fx(I32F32::MIN);
 
     /// The value whose raw Q32.32 bits are `bits` (`bits / 2³²`).
     #[inline(always)]
