@@ -75,28 +75,36 @@ enum Command {
 
 #[derive(Args, Debug)]
 struct TradeoffArgs {
-    /// The particle shape: a number of sides or "disk".
-    #[arg(long, default_value = "5")]
-    shape: String,
-    /// Particles in the pile.
-    #[arg(long, default_value_t = 500)]
-    particles: i64,
-    /// Taps at each Γ (the first is discarded).
-    #[arg(long, default_value_t = 9)]
-    taps: usize,
-    /// The Γ values, comma-separated.
-    #[arg(long, default_value = "2,6")]
-    gammas: String,
-    /// Only these time-step factors, comma-separated (default 0.5,1,2).
+    /// The short design (5 cells × 8 piles × 3 taps at each Γ: minutes) instead of the
+    /// standard one (27 cells × 12 piles × 4 taps: about an hour on 2 cores).
     #[arg(long)]
-    dt: Option<String>,
-    /// Only these iteration pairs, e.g. 8/3,20/20 (default 4/2,8/3,20/20,50/50).
+    quick: bool,
+    /// The particle shape: a number of sides or "disk" (default: the design's, 5).
     #[arg(long)]
-    iterations: Option<String>,
-    /// Where to write tradeoff.{csv,md,json} and pareto.{svg,png}.
+    shape: Option<String>,
+    /// Particles in each pile (default: the design's).
+    #[arg(long)]
+    particles: Option<i64>,
+    /// Independent piles per cell, 2 to 1000 (default: 12; --quick 8).
+    #[arg(long)]
+    piles: Option<usize>,
+    /// Taps at each Γ per pile (default: 4; --quick 3).
+    #[arg(long)]
+    taps: Option<usize>,
+    /// The first taps at each Γ left out (default: 1).
+    #[arg(long)]
+    discard: Option<usize>,
+    /// The Γ values, comma-separated, in the order tapped (default: 8,4,2).
+    #[arg(long)]
+    gammas: Option<String>,
+    /// Worker threads (default: the number of cores). Results do not depend on it.
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Where to keep the units and write tradeoff.{csv,md,json} and pareto.{svg,png}; an
+    /// interrupted trade-off resumes from it.
     #[arg(long, default_value = "runs/tradeoff")]
     out: PathBuf,
-    /// Redraw the table and the plot from DIR/tradeoff.json instead of measuring.
+    /// Redraw the tables and the plot from DIR/tradeoff.json instead of measuring.
     #[arg(long)]
     replot: bool,
     /// No progress output.
@@ -364,7 +372,7 @@ fn parse_list<T: std::str::FromStr>(flag: &str, s: &str, allowed: &str) -> Resul
 }
 
 fn tradeoff_command(a: TradeoffArgs) -> i32 {
-    use crate::tradeoff::{Options, replot, write};
+    use crate::tradeoff::{Design, Progress, replot, run};
     if a.replot {
         return match replot(&a.out) {
             Ok(n) => {
@@ -375,64 +383,55 @@ fn tradeoff_command(a: TradeoffArgs) -> i32 {
             Err(RunError::Failed(m)) => fail(EXIT_FAILED, m),
         };
     }
-    let mut o = Options::default();
-    match ShapeSpec::parse_cli(&a.shape) {
-        Ok(s) => o.shape = s,
-        Err(e) => return fail(EXIT_USAGE, e),
-    }
-    o.particles = a.particles;
-    if a.taps < 2 {
-        return fail(
-            EXIT_USAGE,
-            "--taps: at least 2 (the first tap at each Γ is discarded)",
-        );
-    }
-    o.taps = a.taps;
-    match parse_list::<f64>("--gammas", &a.gammas, "comma-separated Γ values, e.g. 2,6") {
-        Ok(g) => o.gammas = g,
-        Err(e) => return fail(EXIT_USAGE, e),
-    }
-    if let Some(d) = &a.dt {
-        match parse_list::<f64>(
-            "--dt",
-            d,
-            "comma-separated factors of the paper's δt, e.g. 0.5,1,2",
-        ) {
-            Ok(v) if v.iter().all(|x| *x > 0.0 && *x <= 8.0) => o.dt_factors = v,
-            Ok(_) => return fail(EXIT_USAGE, "--dt: factors must be in (0, 8]"),
+    let mut d = if a.quick {
+        Design::quick()
+    } else {
+        Design::standard()
+    };
+    if let Some(s) = &a.shape {
+        match ShapeSpec::parse_cli(s) {
+            Ok(s) => d.shape = s,
             Err(e) => return fail(EXIT_USAGE, e),
         }
     }
-    if let Some(it) = &a.iterations {
-        let mut v = Vec::new();
-        for p in it.split(',') {
-            let Some((x, y)) = p.trim().split_once('/') else {
-                return fail(
-                    EXIT_USAGE,
-                    format!(
-                        "--iterations {it:?}: expected velocity/position pairs, e.g. 8/3,20/20"
-                    ),
-                );
-            };
-            match (x.parse::<u32>(), y.parse::<u32>()) {
-                (Ok(x), Ok(y)) if x >= 1 => v.push((x, y)),
-                _ => {
-                    return fail(
-                        EXIT_USAGE,
-                        format!(
-                            "--iterations {it:?}: expected velocity/position pairs of integers (velocity ≥ 1), e.g. 8/3,20/20"
-                        ),
-                    );
-                }
-            }
-        }
-        o.iterations = v;
+    if let Some(n) = a.particles {
+        d.particles = n;
     }
-    match write(&o, &a.out, a.quiet) {
-        Ok(cells) => {
+    if let Some(k) = a.piles {
+        d.piles = k;
+    }
+    if let Some(m) = a.taps {
+        d.taps = m;
+    }
+    if let Some(x) = a.discard {
+        d.discard = x;
+    }
+    if let Some(g) = &a.gammas {
+        match parse_list::<f64>("--gammas", g, "comma-separated Γ values, e.g. 8,4,2") {
+            Ok(g) => d.gammas = g,
+            Err(e) => return fail(EXIT_USAGE, e),
+        }
+    }
+    let jobs = match a.jobs {
+        Some(0) => return fail(EXIT_USAGE, "--jobs 0: at least 1 worker"),
+        Some(j) if j > 256 => {
+            return fail(EXIT_USAGE, format!("--jobs {j}: at most 256 workers"));
+        }
+        Some(j) => j,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    if let Err(e) = d.validate() {
+        return fail(EXIT_USAGE, format!("tradeoff: {e}"));
+    }
+    let progress = Progress {
+        quiet: a.quiet,
+        label: "tradeoff",
+    };
+    match run(&d, &a.out, jobs, &progress) {
+        Ok(t) => {
             println!(
                 "{} cells; table in {}",
-                cells.len(),
+                t.cells.len(),
                 a.out.join("tradeoff.md").display()
             );
             EXIT_OK

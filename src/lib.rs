@@ -5,6 +5,7 @@
 
 pub mod broadphase;
 pub mod cli;
+pub mod closed_form;
 pub mod collide;
 pub mod config;
 pub mod contact;

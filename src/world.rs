@@ -648,6 +648,12 @@ impl<S: Scalar> World<S> {
         self.container.phase == BoxPhase::Rest && self.quiet_steps >= self.rest_steps
     }
 
+    /// Turn sleeping on or off from the next step on: a measurement's choice (the trade-off's
+    /// energy-drift probe holds a copy of a resting pile awake); it changes the physics.
+    pub fn set_sleep(&mut self, on: bool) {
+        self.config.rest.sleep = on;
+    }
+
     /// At rest with sleeping on: frozen until the next tap. Derived from the rest counter, so
     /// the state hash and the checkpoint cover it without a field of its own.
     pub fn is_asleep(&self) -> bool {

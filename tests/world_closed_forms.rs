@@ -109,7 +109,7 @@ fn square_on_an_incline_slides_with_the_coulomb_acceleration() {
         .skip(100)
         .map(|(i, &x)| ((i + 1) as f64 * dt, x))
         .collect();
-    let a = fit_acceleration(&pts);
+    let a = polytap::closed_form::fit_acceleration(&pts);
     println!(
         "acceleration {a:.5}, expected {expected:.5}, error {:.3}%",
         100.0 * (a / expected - 1.0)
@@ -118,32 +118,4 @@ fn square_on_an_incline_slides_with_the_coulomb_acceleration() {
         (a / expected - 1.0).abs() < 0.05,
         "acceleration {a}, expected g(sin θ − μ cos θ) = {expected}"
     );
-}
-
-/// Fit x = c0 + c1 t + c2 t² by least squares and return 2·c2.
-fn fit_acceleration(pts: &[(f64, f64)]) -> f64 {
-    // Normal equations for the basis (1, t, t²), solved by Cramer's rule.
-    let mut s = [0.0f64; 5];
-    let mut r = [0.0f64; 3];
-    for &(t, x) in pts {
-        let mut tp = 1.0;
-        for k in 0..5 {
-            s[k] += tp;
-            if k < 3 {
-                r[k] += tp * x;
-            }
-            tp *= t;
-        }
-    }
-    let m = [[s[0], s[1], s[2]], [s[1], s[2], s[3]], [s[2], s[3], s[4]]];
-    let det = |m: [[f64; 3]; 3]| {
-        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
-            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
-            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
-    };
-    let mut m2 = m;
-    for (row, rv) in m2.iter_mut().zip(r) {
-        row[2] = rv;
-    }
-    2.0 * det(m2) / det(m)
 }

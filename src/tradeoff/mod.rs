@@ -1,0 +1,982 @@
+//! `polytap tradeoff`: the measured trade between speed and accuracy, as an ensemble.
+//!
+//! A **cell** is one setting: scalar (`Fx`, `f64`) × solver (Box2D 2.x with velocity/position
+//! iterations, or the soft step with sub-steps) × time step (a factor of the paper's δt); the
+//! rest is the `paper` preset's physics. Every cell runs the same **ensemble**: K piles
+//! (placement seeds `seed`, `seed + 1`, …), each deposited and settled, then tapped `taps`
+//! times at each Γ in turn (high to low), the first `discard` taps at each Γ left out. A
+//! **unit** of work is one cell × one pile; units are independent, run on `--jobs` workers and
+//! are written one file each as they finish, so an interrupted trade-off resumes where it
+//! stopped (a kill costs at most the units in progress) and its results do not depend on the
+//! number of workers (only the CPU times do).
+//!
+//! Per cell (`CellResult`): ensemble-mean φ and φ_area at each Γ with 95 % intervals over piles
+//! (`stats`: piles are independent, taps within one are not), the difference to the
+//! reference cell paired by pile, Δφ (the fluctuation over taps), overlaps, the energy drift
+//! of a resting pile held awake, steps and CPU milliseconds per tap, capped taps, and the
+//! closed-form probes (`closed_form`). The **reference** is the finest cell of the design
+//! (f64, Box2D 2.x, the smallest δt, the most iterations). A cell is **within the paper
+//! setting's error** (the speed issue's "equal accuracy") when at no Γ it is significantly
+//! further from the reference than the paper setting (Box2D 2.x, `Fx`, δt × 1, 20/20): the
+//! 95 % interval of |φ − φ_ref| − |φ_paper − φ_ref|, paired by pile, does not lie wholly
+//! above 0; and every pile finished with no capped tap. Contrasts (one setting changed at a
+//! time) say which part of an error comes from which change. Output (`table`): tradeoff.md, tradeoff.csv, tradeoff.json and
+//! the Pareto plot.
+#![allow(clippy::float_arithmetic)]
+
+pub mod stats;
+pub mod table;
+
+use crate::closed_form::{self, Probes};
+use crate::estimate::thread_cpu_ms;
+use crate::measure;
+use crate::num::{Fx, Scalar};
+use crate::protocol::tap::tap;
+use crate::run::{self, RunError};
+use crate::scene::{SOLVER_KINDS, Scene, ShapeSpec};
+use crate::scenes::settle;
+use serde::{Deserialize, Serialize};
+use stats::Interval;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// Largest ensemble a design may ask for (beyond these, a typo, not an experiment).
+pub const MAX_PILES: usize = 1000;
+pub const MAX_TAPS: usize = 10_000;
+pub const MAX_GAMMAS: usize = 100;
+
+/// What the trade-off's results depend on besides the design: the engine that computed them.
+pub fn engine_id() -> String {
+    format!(
+        "polytap {}, commit {}",
+        run::polytap_version(),
+        env!("POLYTAP_GIT_COMMIT")
+    )
+}
+
+/// design.json: the design and the engine that computes its units. A resumed trade-off must
+/// match both (units of another engine would be silently mixed in).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+struct Stamp {
+    engine: String,
+    design: Design,
+}
+
+/// A cell's closed-form probes, or why they could not be measured.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ProbeResult {
+    pub probes: Option<Probes>,
+    pub failed: Option<String>,
+}
+
+/// One setting of the trade.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Cell {
+    /// "fixed" or "f64".
+    pub scalar: String,
+    /// "box2d_2x" or "soft_step".
+    pub solver: String,
+    /// Factor of the paper's δt.
+    pub dt_factor: f64,
+    /// Box2D 2.x: velocity and position iterations (the soft step: 0).
+    pub velocity_iterations: u32,
+    pub position_iterations: u32,
+    /// Soft step: sub-steps per step (Box2D 2.x: 0).
+    pub substeps: u32,
+}
+
+impl Cell {
+    pub fn box2d(scalar: &str, dt_factor: f64, v: u32, p: u32) -> Cell {
+        Cell {
+            scalar: scalar.into(),
+            solver: SOLVER_KINDS[0].into(),
+            dt_factor,
+            velocity_iterations: v,
+            position_iterations: p,
+            substeps: 0,
+        }
+    }
+
+    pub fn soft(scalar: &str, dt_factor: f64, substeps: u32) -> Cell {
+        Cell {
+            scalar: scalar.into(),
+            solver: SOLVER_KINDS[1].into(),
+            dt_factor,
+            velocity_iterations: 0,
+            position_iterations: 0,
+            substeps,
+        }
+    }
+
+    pub fn is_soft(&self) -> bool {
+        self.solver == SOLVER_KINDS[1]
+    }
+
+    /// The paper's setting: Box2D 2.x in `Fx` at δt × 1, 20/20.
+    pub fn is_paper(&self) -> bool {
+        *self == Cell::box2d("fixed", 1.0, 20, 20)
+    }
+
+    /// File-name-safe identifier, e.g. `fixed-2x-dt1-20-20`, `f64-soft-dt0.5-s4`.
+    pub fn id(&self) -> String {
+        if self.is_soft() {
+            format!(
+                "{}-soft-dt{}-s{}",
+                self.scalar, self.dt_factor, self.substeps
+            )
+        } else {
+            format!(
+                "{}-2x-dt{}-{}-{}",
+                self.scalar, self.dt_factor, self.velocity_iterations, self.position_iterations
+            )
+        }
+    }
+
+    /// The solver's knob as a table shows it: "20/20" or "4 sub".
+    pub fn knob(&self) -> String {
+        if self.is_soft() {
+            format!("{} sub", self.substeps)
+        } else {
+            format!("{}/{}", self.velocity_iterations, self.position_iterations)
+        }
+    }
+
+    pub fn solver_label(&self) -> &'static str {
+        if self.is_soft() { "soft step" } else { "2.x" }
+    }
+
+    pub fn scalar_label(&self) -> &'static str {
+        if self.scalar == "fixed" { "Fx" } else { "f64" }
+    }
+
+    /// Human label, e.g. "Fx 2.x δt×1 20/20".
+    pub fn label(&self) -> String {
+        format!(
+            "{} {} δt×{} {}",
+            self.scalar_label(),
+            self.solver_label(),
+            self.dt_factor,
+            self.knob()
+        )
+    }
+}
+
+/// The whole experiment: the ensemble every cell runs, and the cells. Written to
+/// `design.json`; a resumed trade-off must have the same design.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Design {
+    pub shape: ShapeSpec,
+    pub particles: i64,
+    /// K: independent piles per cell (seeds `seed .. seed + K`).
+    pub piles: usize,
+    pub seed: u64,
+    /// The Γ values, in the order each pile is tapped.
+    pub gammas: Vec<f64>,
+    /// Taps per Γ per pile.
+    pub taps: usize,
+    /// The first taps at each Γ, left out of the statistics (the transient from the last Γ).
+    pub discard: usize,
+    pub cells: Vec<Cell>,
+}
+
+impl Design {
+    /// The default trade: 500 pentagons, K = 12 piles × 4 taps at Γ = 8, 4, 2 (the first at
+    /// each discarded); Box2D 2.x at δt × 0.5, 1, 2 with 4/2, 8/3, 20/20 in both scalars, the
+    /// soft step at δt × 1, 2 with 2 and 4 sub-steps in both, and the reference (f64, δt ×
+    /// 0.5, 50/50).
+    pub fn standard() -> Design {
+        let mut cells = Vec::new();
+        for scalar in ["fixed", "f64"] {
+            for dt in [0.5, 1.0, 2.0] {
+                for (v, p) in [(4, 2), (8, 3), (20, 20)] {
+                    cells.push(Cell::box2d(scalar, dt, v, p));
+                }
+            }
+            for dt in [1.0, 2.0] {
+                for s in [2, 4] {
+                    cells.push(Cell::soft(scalar, dt, s));
+                }
+            }
+        }
+        cells.push(Cell::box2d("f64", 0.5, 50, 50));
+        Design {
+            shape: ShapeSpec::Sides(5),
+            particles: 500,
+            piles: 12,
+            seed: 1,
+            gammas: vec![8.0, 4.0, 2.0],
+            taps: 4,
+            discard: 1,
+            cells,
+        }
+    }
+
+    /// A few minutes: 500 pentagons, K = 8 × 3 taps at Γ = 8, 4, 2; the paper setting, the
+    /// cheapest 2.x setting, the soft step at its defaults, and the reference.
+    pub fn quick() -> Design {
+        Design {
+            shape: ShapeSpec::Sides(5),
+            particles: 500,
+            piles: 8,
+            seed: 1,
+            gammas: vec![8.0, 4.0, 2.0],
+            taps: 3,
+            discard: 1,
+            cells: vec![
+                Cell::box2d("fixed", 1.0, 20, 20),
+                Cell::box2d("fixed", 2.0, 8, 3),
+                Cell::soft("fixed", 1.0, 4),
+                Cell::soft("f64", 1.0, 4),
+                Cell::box2d("f64", 0.5, 50, 50),
+            ],
+        }
+    }
+
+    /// The finest cell: f64 preferred, Box2D 2.x, the smallest δt, the most iterations.
+    pub fn reference(&self) -> usize {
+        let key = |c: &Cell| {
+            (
+                c.scalar == "f64",
+                !c.is_soft(),
+                -c.dt_factor,
+                c.velocity_iterations + c.position_iterations + c.substeps,
+            )
+        };
+        (0..self.cells.len())
+            .max_by(|&a, &b| {
+                let (ka, kb) = (key(&self.cells[a]), key(&self.cells[b]));
+                ka.0.cmp(&kb.0)
+                    .then(ka.1.cmp(&kb.1))
+                    .then(ka.2.total_cmp(&kb.2))
+                    .then(ka.3.cmp(&kb.3))
+            })
+            .unwrap_or(0)
+    }
+
+    /// Check what a run relies on; the error names the problem and what is allowed.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(2..=MAX_PILES).contains(&self.piles) {
+            return Err(format!(
+                "piles = {}: allowed 2 to {MAX_PILES} (the intervals are over piles)",
+                self.piles
+            ));
+        }
+        if self.taps > MAX_TAPS {
+            return Err(format!(
+                "taps = {}: allowed 1 to {MAX_TAPS} per Γ",
+                self.taps
+            ));
+        }
+        if self.taps <= self.discard {
+            return Err(format!(
+                "taps = {} with discard = {}: at least one tap per Γ must be measured",
+                self.taps, self.discard
+            ));
+        }
+        if self.gammas.is_empty() || self.gammas.len() > MAX_GAMMAS {
+            return Err(format!(
+                "{} Γ values: allowed 1 to {MAX_GAMMAS}",
+                self.gammas.len()
+            ));
+        }
+        if self.cells.is_empty() {
+            return Err("no cells".into());
+        }
+        // What every cell shares (pile, Γ values) is checked once, under the paper's setting,
+        // so that its error names the value and not the first cell.
+        self.scene(&Cell::box2d("fixed", 1.0, 20, 20), 0)?;
+        for (i, c) in self.cells.iter().enumerate() {
+            if self.cells[..i].contains(c) {
+                return Err(format!("cell {} appears twice", c.label()));
+            }
+            self.scene(c, 0)
+                .map_err(|e| format!("cell {}: {e}", c.label()))?;
+        }
+        Ok(())
+    }
+
+    /// The scene of `cell`'s pile `k`: the `paper` preset with this design's pile, Γ values and
+    /// the cell's settings (the soft step with Box2D v3's speculative distance, 0.02, as
+    /// contact margin, as `estimate` uses it).
+    pub fn scene(&self, cell: &Cell, k: usize) -> Result<Scene, String> {
+        let mut s = Scene::preset("paper").map_err(|e| e.to_string())?;
+        s.particles.shape = self.shape.clone();
+        s.particles.count = self.particles;
+        s.preparation.seed = self.seed + k as u64;
+        s.scalar = cell.scalar.clone();
+        s.solver.dt *= cell.dt_factor;
+        s.solver.kind = cell.solver.clone();
+        if cell.is_soft() {
+            s.solver.substeps = Some(i64::from(cell.substeps));
+            s.solver.contact_margin = s.solver.contact_margin.max(0.02);
+        } else {
+            s.solver.velocity_iterations = i64::from(cell.velocity_iterations);
+            s.solver.position_iterations = i64::from(cell.position_iterations);
+        }
+        s.protocol.ramp = None;
+        s.protocol.levels = Some(self.gammas.clone());
+        s.protocol.taps_per_level = self.taps as i64;
+        s.protocol.average_last = (self.taps - self.discard) as i64;
+        s.validate().map_err(|e| e.to_string())?;
+        Ok(s)
+    }
+}
+
+/// What one pile of one cell measured.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct UnitResult {
+    pub cell: String,
+    pub pile: usize,
+    pub settle_steps: u64,
+    /// Per Γ (design order): φ of each measured tap that settled.
+    pub phi: Vec<Vec<f64>>,
+    pub phi_area: Vec<Vec<f64>>,
+    pub taps: usize,
+    pub steps: u64,
+    /// Thread CPU time of the taps' stepping.
+    pub tap_ms: f64,
+    pub capped: usize,
+    pub overlap_sum: f64,
+    pub overlap_points: usize,
+    pub overlap_max: f64,
+    /// Pile 0 only: (E(end) − E(start)) / (M g r) of the settled pile held awake for 10 time
+    /// units (a copy of it, with sleeping off).
+    pub energy_drift: Option<f64>,
+    /// Why this pile ended early (a step error, or a deposit that never came to rest), if it
+    /// did.
+    pub failed: Option<String>,
+}
+
+fn run_unit<S: Scalar>(design: &Design, cell: &Cell, pile: usize) -> Result<UnitResult, String> {
+    let scene = design.scene(cell, pile)?;
+    let (mut w, _) = run::build_world::<S>(&scene).map_err(|e| match e {
+        RunError::Input(m) | RunError::Failed(m) => m,
+    })?;
+    let mut u = UnitResult {
+        cell: cell.id(),
+        pile,
+        settle_steps: 0,
+        phi: vec![Vec::new(); design.gammas.len()],
+        phi_area: vec![Vec::new(); design.gammas.len()],
+        taps: 0,
+        steps: 0,
+        tap_ms: 0.0,
+        capped: 0,
+        overlap_sum: 0.0,
+        overlap_points: 0,
+        overlap_max: 0.0,
+        energy_drift: None,
+        failed: None,
+    };
+    let cap = scene.preparation.settle_step_cap as usize;
+    match settle(&mut w, cap) {
+        Ok(Some(n)) => u.settle_steps = n as u64,
+        Ok(None) => {
+            u.failed = Some(format!("the deposit did not come to rest in {cap} steps"));
+            return Ok(u);
+        }
+        Err(e) => {
+            u.failed = Some(format!("while settling: {e}"));
+            return Ok(u);
+        }
+    }
+    if pile == 0 {
+        let mut awake = w.clone();
+        awake.set_sleep(false);
+        let mass: f64 = awake.masses().map(|m| m.to_f64()).sum();
+        let g = awake.config().gravity.y.to_f64().abs().max(1e-12);
+        let energy =
+            |w: &crate::world::World<S>| measure::kinetic_energy(w) + measure::potential_energy(w);
+        let e0 = energy(&awake);
+        let hold = (10.0 / scene.solver.dt).ceil() as usize;
+        let mut ok = true;
+        for _ in 0..hold {
+            if awake.step().is_err() {
+                ok = false;
+                break;
+            }
+        }
+        if ok {
+            u.energy_drift =
+                Some((energy(&awake) - e0) / (mass * g * scene.particles.radius.max(1e-12)));
+        }
+    }
+    let step_cap = scene.protocol.step_cap as u64;
+    for (gi, &gamma) in design.gammas.iter().enumerate() {
+        for k in 0..design.taps {
+            let t = thread_cpu_ms();
+            let out = tap(
+                &mut w,
+                S::from_f64(Fx::from_f64(gamma).to_f64()),
+                step_cap,
+                None,
+            );
+            u.tap_ms += thread_cpu_ms() - t;
+            let out = match out {
+                Ok(o) => o,
+                Err(e) => {
+                    u.failed = Some(format!("tap at Γ = {gamma}: {e}"));
+                    return Ok(u);
+                }
+            };
+            u.steps += out.steps;
+            u.taps += 1;
+            u.capped += usize::from(!out.settled);
+            let pen = measure::penetration(&w);
+            u.overlap_sum += pen.mean * pen.points as f64;
+            u.overlap_points += pen.points;
+            u.overlap_max = u.overlap_max.max(pen.max);
+            if k >= design.discard && out.settled {
+                let pf = measure::packing_fraction(&w);
+                u.phi[gi].push(pf.phi);
+                u.phi_area[gi].push(pf.phi_area);
+            }
+        }
+    }
+    Ok(u)
+}
+
+/// The closed-form probes under one cell's settings (a step error is a result: the setting is
+/// unstable there).
+fn run_probes(design: &Design, cell: &Cell) -> Result<ProbeResult, String> {
+    let scene = design.scene(cell, 0)?;
+    let r = if cell.scalar == "f64" {
+        closed_form::probes(scene.world_config::<f64>())
+    } else {
+        closed_form::probes(scene.world_config::<Fx>())
+    };
+    Ok(match r {
+        Ok(p) => ProbeResult {
+            probes: Some(p),
+            failed: None,
+        },
+        Err(e) => ProbeResult {
+            probes: None,
+            failed: Some(e.to_string()),
+        },
+    })
+}
+
+/// One Γ of a cell.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GammaResult {
+    pub gamma: f64,
+    pub phi: Interval,
+    pub phi_area: Interval,
+    /// φ − φ_ref, paired by pile.
+    pub error: Interval,
+    pub error_area: Interval,
+    /// Δφ: the standard deviation of φ over the measured taps of all piles.
+    pub delta_phi: Interval,
+    /// |φ − φ_ref| − |φ_paper − φ_ref|, paired by pile (`stats::paired_excess`): positive
+    /// when this cell is further from the reference than the paper setting.
+    pub excess_over_paper: Interval,
+}
+
+/// One cell, aggregated over its piles.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CellResult {
+    pub cell: Cell,
+    pub label: String,
+    pub piles: usize,
+    /// The first failure among the piles, if any.
+    pub failed: Option<String>,
+    pub ms_per_tap: Interval,
+    pub ms_per_step: f64,
+    pub steps_per_tap: f64,
+    pub taps: usize,
+    pub capped: usize,
+    pub gammas: Vec<GammaResult>,
+    pub overlap_mean: f64,
+    pub overlap_max: f64,
+    pub energy_drift: Option<f64>,
+    /// Mean steps to settle the deposit, over the piles that did.
+    pub settle_steps: f64,
+    pub probes: Option<Probes>,
+    /// Why the probes could not be measured (a step error), if so.
+    pub probes_failed: Option<String>,
+    pub is_reference: bool,
+    pub is_paper: bool,
+    /// At no Γ significantly further from the reference than the paper setting (the 95 %
+    /// interval of `excess_over_paper` does not lie wholly above 0), every pile finished, no
+    /// capped tap; `None` without a paper cell in the design.
+    pub within_paper: Option<bool>,
+}
+
+/// The difference of two cells' φ at each Γ, paired by pile: one change of setting at a time
+/// (δt, scalar, iterations, solver), to say which part of a cell's error comes from which.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Contrast {
+    /// What changes, e.g. "δt × 1 − δt × 0.5 (Fx, 2.x 20/20)".
+    pub what: String,
+    pub a: String,
+    pub b: String,
+    /// Per Γ: (Γ, φ_a − φ_b).
+    pub gammas: Vec<(f64, Interval)>,
+}
+
+/// The contrasts computed when both cells are in the design: (what, a, b).
+pub fn contrast_pairs() -> Vec<(&'static str, Cell, Cell)> {
+    vec![
+        (
+            "δt × 1 − δt × 0.5 (Fx, 2.x 20/20)",
+            Cell::box2d("fixed", 1.0, 20, 20),
+            Cell::box2d("fixed", 0.5, 20, 20),
+        ),
+        (
+            "δt × 1 − δt × 0.5 (f64, 2.x 20/20)",
+            Cell::box2d("f64", 1.0, 20, 20),
+            Cell::box2d("f64", 0.5, 20, 20),
+        ),
+        (
+            "δt × 2 − δt × 1 (Fx, 2.x 20/20)",
+            Cell::box2d("fixed", 2.0, 20, 20),
+            Cell::box2d("fixed", 1.0, 20, 20),
+        ),
+        (
+            "Fx − f64 (2.x δt × 1, 20/20)",
+            Cell::box2d("fixed", 1.0, 20, 20),
+            Cell::box2d("f64", 1.0, 20, 20),
+        ),
+        (
+            "20/20 − 50/50 iterations (f64, 2.x δt × 0.5)",
+            Cell::box2d("f64", 0.5, 20, 20),
+            Cell::box2d("f64", 0.5, 50, 50),
+        ),
+        (
+            "8/3 − 20/20 iterations (Fx, 2.x δt × 1)",
+            Cell::box2d("fixed", 1.0, 8, 3),
+            Cell::box2d("fixed", 1.0, 20, 20),
+        ),
+        (
+            "soft step 4 sub − 2.x 20/20 (Fx, δt × 1)",
+            Cell::soft("fixed", 1.0, 4),
+            Cell::box2d("fixed", 1.0, 20, 20),
+        ),
+        (
+            "soft step 4 sub − 2.x 20/20 (f64, δt × 1)",
+            Cell::soft("f64", 1.0, 4),
+            Cell::box2d("f64", 1.0, 20, 20),
+        ),
+    ]
+}
+
+/// The whole trade.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Tradeoff {
+    pub design: Design,
+    pub cells: Vec<CellResult>,
+    pub contrasts: Vec<Contrast>,
+}
+
+impl Tradeoff {
+    pub fn reference(&self) -> Option<&CellResult> {
+        self.cells.iter().find(|c| c.is_reference)
+    }
+    pub fn paper(&self) -> Option<&CellResult> {
+        self.cells.iter().find(|c| c.is_paper)
+    }
+    /// The cheapest cell (ms per tap) within the paper setting's error, of `solver` if given.
+    pub fn cheapest_within_paper(&self, solver: Option<&str>) -> Option<&CellResult> {
+        self.cells
+            .iter()
+            .filter(|c| c.within_paper == Some(true))
+            .filter(|c| solver.is_none_or(|s| c.cell.solver == s))
+            .min_by(|a, b| a.ms_per_tap.mean.total_cmp(&b.ms_per_tap.mean))
+    }
+}
+
+/// Aggregate units (any order; missing units are simply absent) into cell results.
+pub fn aggregate(
+    design: &Design,
+    units: &[UnitResult],
+    probes: &[Option<ProbeResult>],
+) -> Tradeoff {
+    let r = design.reference();
+    let of = |cell: &Cell| -> Vec<&UnitResult> {
+        let id = cell.id();
+        let mut v: Vec<&UnitResult> = units.iter().filter(|u| u.cell == id).collect();
+        v.sort_by_key(|u| u.pile);
+        v
+    };
+    // Per pile index (0..K), the φ values at Γ index gi, or empty when missing or failed.
+    let by_pile = |us: &[&UnitResult], gi: usize, area: bool| -> Vec<Vec<f64>> {
+        (0..design.piles)
+            .map(|k| {
+                us.iter()
+                    .find(|u| u.pile == k && u.failed.is_none())
+                    .map(|u| {
+                        if area {
+                            u.phi_area[gi].clone()
+                        } else {
+                            u.phi[gi].clone()
+                        }
+                    })
+                    .unwrap_or_default()
+            })
+            .collect()
+    };
+    let ref_units = of(&design.cells[r]);
+    let mut cells: Vec<CellResult> = design
+        .cells
+        .iter()
+        .enumerate()
+        .map(|(ci, cell)| {
+            let us = of(cell);
+            let failed = us.iter().find_map(|u| u.failed.clone());
+            let taps: usize = us.iter().map(|u| u.taps).sum();
+            let steps: u64 = us.iter().map(|u| u.steps).sum();
+            let ms: f64 = us.iter().map(|u| u.tap_ms).sum();
+            let per_pile_ms: Vec<f64> = us
+                .iter()
+                .filter(|u| u.taps > 0)
+                .map(|u| u.tap_ms / u.taps as f64)
+                .collect();
+            let points: usize = us.iter().map(|u| u.overlap_points).sum();
+            let gammas = design
+                .gammas
+                .iter()
+                .enumerate()
+                .map(|(gi, &gamma)| {
+                    let (p, pa) = (by_pile(&us, gi, false), by_pile(&us, gi, true));
+                    let (q, qa) = (
+                        by_pile(&ref_units, gi, false),
+                        by_pile(&ref_units, gi, true),
+                    );
+                    GammaResult {
+                        gamma,
+                        phi: stats::ensemble_mean(&p),
+                        phi_area: stats::ensemble_mean(&pa),
+                        error: stats::paired_difference(&p, &q),
+                        error_area: stats::paired_difference(&pa, &qa),
+                        delta_phi: stats::pooled_std(&p),
+                        excess_over_paper: Interval::default(),
+                    }
+                })
+                .collect();
+            CellResult {
+                cell: cell.clone(),
+                label: cell.label(),
+                piles: us.iter().filter(|u| u.failed.is_none()).count(),
+                failed,
+                ms_per_tap: stats::mean_interval(&per_pile_ms),
+                ms_per_step: if steps > 0 { ms / steps as f64 } else { 0.0 },
+                steps_per_tap: steps as f64 / taps.max(1) as f64,
+                taps,
+                capped: us.iter().map(|u| u.capped).sum(),
+                gammas,
+                overlap_mean: if points > 0 {
+                    us.iter().map(|u| u.overlap_sum).sum::<f64>() / points as f64
+                } else {
+                    0.0
+                },
+                overlap_max: us.iter().map(|u| u.overlap_max).fold(0.0, f64::max),
+                energy_drift: us.iter().find(|u| u.pile == 0).and_then(|u| u.energy_drift),
+                settle_steps: {
+                    let ok: Vec<f64> = us
+                        .iter()
+                        .filter(|u| u.failed.is_none())
+                        .map(|u| u.settle_steps as f64)
+                        .collect();
+                    ok.iter().sum::<f64>() / ok.len().max(1) as f64
+                },
+                probes: probes.get(ci).cloned().flatten().and_then(|p| p.probes),
+                probes_failed: probes.get(ci).cloned().flatten().and_then(|p| p.failed),
+                is_reference: ci == r,
+                is_paper: cell.is_paper(),
+                within_paper: None,
+            }
+        })
+        .collect();
+    // Equal accuracy: at no Γ significantly further from the reference than the paper
+    // setting (the interval of |e_c| − |e_paper| does not lie wholly above 0).
+    if let Some(p) = design.cells.iter().position(Cell::is_paper) {
+        let paper_units = of(&design.cells[p]);
+        let paper_err: Vec<f64> = cells[p].gammas.iter().map(|g| g.error.mean).collect();
+        for (ci, cell) in design.cells.iter().enumerate() {
+            let us = of(cell);
+            let c = &mut cells[ci];
+            for (gi, g) in c.gammas.iter_mut().enumerate() {
+                g.excess_over_paper = stats::paired_excess(
+                    &by_pile(&us, gi, false),
+                    &by_pile(&paper_units, gi, false),
+                    &by_pile(&ref_units, gi, false),
+                    g.error.mean,
+                    paper_err[gi],
+                );
+            }
+            let ok = c.failed.is_none()
+                && c.capped == 0
+                && c.piles == design.piles
+                && c.gammas.iter().all(|g| {
+                    g.error.is_determined()
+                        && g.excess_over_paper.is_determined()
+                        && g.excess_over_paper.lo() <= 0.0
+                });
+            c.within_paper = Some(ok);
+        }
+    }
+    let contrasts = contrast_pairs()
+        .into_iter()
+        .filter(|(_, a, b)| design.cells.contains(a) && design.cells.contains(b))
+        .map(|(what, a, b)| {
+            let (ua, ub) = (of(&a), of(&b));
+            Contrast {
+                what: what.into(),
+                a: a.label(),
+                b: b.label(),
+                gammas: design
+                    .gammas
+                    .iter()
+                    .enumerate()
+                    .map(|(gi, &g)| {
+                        (
+                            g,
+                            stats::paired_difference(
+                                &by_pile(&ua, gi, false),
+                                &by_pile(&ub, gi, false),
+                            ),
+                        )
+                    })
+                    .collect(),
+            }
+        })
+        .collect();
+    Tradeoff {
+        design: design.clone(),
+        cells,
+        contrasts,
+    }
+}
+
+/// How `run` reports progress.
+pub struct Progress<'a> {
+    pub quiet: bool,
+    pub label: &'a str,
+}
+
+fn unit_path(out: &Path, cell: &Cell, pile: usize) -> PathBuf {
+    out.join("units")
+        .join(cell.id())
+        .join(format!("pile-{pile}.json"))
+}
+
+fn probe_path(out: &Path, cell: &Cell) -> PathBuf {
+    out.join("units").join(cell.id()).join("probes.json")
+}
+
+/// Write `text` to `path` through a temporary file (named for this process) and a rename, so
+/// that a kill leaves either the whole file or none.
+pub(crate) fn write_atomic(path: &Path, text: &str) -> Result<(), RunError> {
+    let fail =
+        |e: std::io::Error| RunError::Failed(format!("cannot write {}: {e}", path.display()));
+    if let Some(d) = path.parent() {
+        std::fs::create_dir_all(d).map_err(fail)?;
+    }
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(format!(".tmp{}", std::process::id()));
+    let tmp = PathBuf::from(tmp);
+    std::fs::write(&tmp, text).map_err(fail)?;
+    std::fs::rename(&tmp, path).map_err(fail)
+}
+
+fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<Option<T>, RunError> {
+    match std::fs::read_to_string(path) {
+        Ok(t) => serde_json::from_str(&t).map(Some).map_err(|e| {
+            RunError::Input(format!(
+                "{} is not a trade-off result of this version ({e}); remove it to recompute it",
+                path.display()
+            ))
+        }),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(RunError::Failed(format!(
+            "cannot read {}: {e}",
+            path.display()
+        ))),
+    }
+}
+
+/// One piece of pending work: a cell's probes, or one of its piles.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+enum Work {
+    Probes(usize),
+    Pile(usize, usize),
+}
+
+/// Run every unit not already in `out` on `jobs` workers, then aggregate and write the
+/// results (tradeoff.json, .csv, .md, pareto.svg/.png). `out` keeps design.json (the design
+/// and the engine) and one file per unit; a directory holding another design or another
+/// engine's units is refused, never overwritten or mixed.
+pub fn run(
+    design: &Design,
+    out: &Path,
+    jobs: usize,
+    progress: &Progress,
+) -> Result<Tradeoff, RunError> {
+    design.validate().map_err(RunError::Input)?;
+    let stamp = Stamp {
+        engine: engine_id(),
+        design: design.clone(),
+    };
+    let design_path = out.join("design.json");
+    match read_json::<Stamp>(&design_path)? {
+        Some(d) if d == stamp => {}
+        Some(d) if d.design == *design => {
+            return Err(RunError::Input(format!(
+                "{} holds units computed by {}, not by this build ({}); choose another --out",
+                out.display(),
+                d.engine,
+                stamp.engine
+            )));
+        }
+        Some(_) => {
+            return Err(RunError::Input(format!(
+                "{} holds a trade-off of another design; choose another --out, or rerun with the options that made it",
+                out.display()
+            )));
+        }
+        None => {
+            if out.join("tradeoff.json").exists() || out.join("units").exists() {
+                return Err(RunError::Input(format!(
+                    "{} holds trade-off results without design.json; choose another --out",
+                    out.display()
+                )));
+            }
+            write_atomic(
+                &design_path,
+                &(serde_json::to_string_pretty(&stamp).expect("serialises") + "\n"),
+            )?;
+        }
+    }
+    // Pending work: every (cell, pile) without a file, and every cell's probes.
+    let mut pending: Vec<Work> = Vec::new();
+    for (ci, cell) in design.cells.iter().enumerate() {
+        if read_json::<ProbeResult>(&probe_path(out, cell))?.is_none() {
+            pending.push(Work::Probes(ci));
+        }
+        for k in 0..design.piles {
+            match read_json::<UnitResult>(&unit_path(out, cell, k))? {
+                Some(u) if u.cell == cell.id() && u.pile == k => {}
+                Some(_) => {
+                    return Err(RunError::Input(format!(
+                        "{} holds another unit's result; remove it to recompute it",
+                        unit_path(out, cell, k).display()
+                    )));
+                }
+                None => pending.push(Work::Pile(ci, k)),
+            }
+        }
+    }
+    // Costliest first (the finest δt, then by cell), so no long unit is left for the end;
+    // workers take the next unit from one shared counter. The order changes no result.
+    let dt = |w: &Work| match *w {
+        Work::Probes(c) | Work::Pile(c, _) => design.cells[c].dt_factor,
+    };
+    pending.sort_by(|a, b| dt(a).total_cmp(&dt(b)).then(a.cmp(b)));
+    let total = pending.len();
+    let next = AtomicUsize::new(0);
+    let first_error: Mutex<Option<RunError>> = Mutex::new(None);
+    let worker = || {
+        loop {
+            let i = next.fetch_add(1, Ordering::Relaxed);
+            if i >= total || first_error.lock().expect("not poisoned").is_some() {
+                return;
+            }
+            let t = std::time::Instant::now();
+            let done = match pending[i] {
+                Work::Probes(ci) => {
+                    let cell = &design.cells[ci];
+                    run_probes(design, cell)
+                        .map_err(|m| RunError::Failed(format!("{}: {m}", cell.label())))
+                        .and_then(|p| {
+                            write_atomic(
+                                &probe_path(out, cell),
+                                &(serde_json::to_string_pretty(&p).expect("serialises") + "\n"),
+                            )?;
+                            Ok(format!(
+                                "{}: closed-form probes{}",
+                                cell.label(),
+                                p.failed
+                                    .map(|f| format!(" — failed: {f}"))
+                                    .unwrap_or_default()
+                            ))
+                        })
+                }
+                Work::Pile(ci, k) => {
+                    let cell = &design.cells[ci];
+                    if cell.scalar == "f64" {
+                        run_unit::<f64>(design, cell, k)
+                    } else {
+                        run_unit::<Fx>(design, cell, k)
+                    }
+                    .map_err(|m| RunError::Failed(format!("{}: {m}", cell.label())))
+                    .and_then(|u| {
+                        write_atomic(
+                            &unit_path(out, cell, k),
+                            &(serde_json::to_string_pretty(&u).expect("serialises") + "\n"),
+                        )?;
+                        Ok(format!(
+                            "{}: pile {k}: {} taps, {:.0} ms/tap{}",
+                            cell.label(),
+                            u.taps,
+                            u.tap_ms / u.taps.max(1) as f64,
+                            u.failed
+                                .map(|f| format!(" — failed: {f}"))
+                                .unwrap_or_default()
+                        ))
+                    })
+                }
+            };
+            match done {
+                Ok(what) => {
+                    if !progress.quiet {
+                        eprintln!(
+                            "{} [{}/{total}] {what} [{:.0} s]",
+                            progress.label,
+                            i + 1,
+                            t.elapsed().as_secs_f64()
+                        );
+                    }
+                }
+                Err(e) => {
+                    first_error.lock().expect("not poisoned").get_or_insert(e);
+                }
+            }
+        }
+    };
+    std::thread::scope(|s| {
+        for _ in 0..jobs.clamp(1, total.max(1)) {
+            s.spawn(worker);
+        }
+    });
+    if let Some(e) = first_error.into_inner().expect("not poisoned") {
+        return Err(e);
+    }
+    // Aggregate from the files, whether computed now or before, so that a resumed trade-off
+    // and an uninterrupted one read the same bits.
+    let mut units: Vec<UnitResult> = Vec::new();
+    let mut probes: Vec<Option<ProbeResult>> = vec![None; design.cells.len()];
+    for (ci, cell) in design.cells.iter().enumerate() {
+        probes[ci] = read_json::<ProbeResult>(&probe_path(out, cell))?;
+        for k in 0..design.piles {
+            units.extend(read_json::<UnitResult>(&unit_path(out, cell, k))?);
+        }
+    }
+    let t = aggregate(design, &units, &probes);
+    table::write_all(&t, out)?;
+    Ok(t)
+}
+
+/// Redraw tradeoff.md, tradeoff.csv and the Pareto plot from `dir`'s tradeoff.json.
+pub fn replot(dir: &Path) -> Result<usize, RunError> {
+    let p = dir.join("tradeoff.json");
+    let t: Tradeoff = read_json(&p)?.ok_or_else(|| {
+        RunError::Input(format!(
+            "{} does not exist: run the trade-off first",
+            p.display()
+        ))
+    })?;
+    table::write_all(&t, dir)?;
+    Ok(t.cells.len())
+}

@@ -1,0 +1,386 @@
+//! Confidence intervals for an ensemble of independent piles.
+//!
+//! Taps of one pile are correlated (a tap rearranges only part of the pile, so φ remembers the
+//! previous taps); piles prepared from different seeds are independent. So every interval here
+//! treats the pile, not the tap, as the sample: a pile's mean over its measured taps is one
+//! independent value, and K piles give a Student-t interval with K − 1 degrees of freedom. This
+//! is the batch-means method with one batch per pile; it needs no estimate of the
+//! autocorrelation time, and it stays valid whatever the correlation within a pile.
+//! Differences against the reference are paired by pile (pile k of every cell starts from the
+//! same seed), which is valid whether or not the two piles' taps are correlated.
+//! The fluctuation Δφ (the standard deviation of φ over taps, the paper's Fig. 5) is pooled
+//! over every measured tap of every pile, with a delete-one-pile jackknife interval.
+#![allow(clippy::float_arithmetic)]
+
+use serde::{Deserialize, Serialize};
+
+/// Serde for an f64 that may be NaN: JSON has no NaN, so a non-finite value is written as
+/// `null` and `null` is read back as NaN (`#[serde(with = "nan_null")]`).
+pub mod nan_null {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if x.is_finite() {
+            s.serialize_f64(*x)
+        } else {
+            s.serialize_none()
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+    }
+}
+
+/// A value with the half-width of its 95 % confidence interval.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Interval {
+    /// NaN when there are no samples.
+    #[serde(with = "nan_null")]
+    pub mean: f64,
+    /// Half-width of the 95 % interval (NaN when there are fewer than two samples).
+    #[serde(with = "nan_null")]
+    pub half: f64,
+    /// Independent samples (piles) behind it.
+    pub n: usize,
+}
+
+impl Interval {
+    pub fn lo(&self) -> f64 {
+        self.mean - self.half
+    }
+    pub fn hi(&self) -> f64 {
+        self.mean + self.half
+    }
+    /// The largest |value| the interval allows: |mean| + half (NaN if undetermined).
+    pub fn abs_upper(&self) -> f64 {
+        self.mean.abs() + self.half
+    }
+    /// Both the mean and the half-width are known.
+    pub fn is_determined(&self) -> bool {
+        self.mean.is_finite() && self.half.is_finite()
+    }
+    /// The interval excludes zero.
+    pub fn excludes_zero(&self) -> bool {
+        self.lo() > 0.0 || self.hi() < 0.0
+    }
+}
+
+/// The two-sided 95 % quantile of Student's t with `df` degrees of freedom (t₀.₉₇₅): exact to
+/// three decimals from the table for df ≤ 30, the Cornish–Fisher expansion beyond (error
+/// < 10⁻³ there).
+pub fn t975(df: usize) -> f64 {
+    const TABLE: [f64; 30] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
+        2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
+        2.052, 2.048, 2.045, 2.042,
+    ];
+    match df {
+        0 => f64::NAN,
+        1..=30 => TABLE[df - 1],
+        _ => {
+            let z = 1.959_963_984_540_054_f64;
+            let n = df as f64;
+            let (z3, z5) = (z.powi(3), z.powi(5));
+            z + (z3 + z) / (4.0 * n) + (5.0 * z5 + 16.0 * z3 + 3.0 * z) / (96.0 * n * n)
+        }
+    }
+}
+
+/// Mean and sample standard deviation.
+fn mean_std(xs: &[f64]) -> (f64, f64) {
+    let n = xs.len();
+    if n == 0 {
+        return (f64::NAN, f64::NAN);
+    }
+    let m = xs.iter().sum::<f64>() / n as f64;
+    if n == 1 {
+        return (m, f64::NAN);
+    }
+    let v = xs.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1) as f64;
+    (m, v.sqrt())
+}
+
+/// The 95 % t-interval of the mean of independent samples.
+pub fn mean_interval(xs: &[f64]) -> Interval {
+    let (m, s) = mean_std(xs);
+    let n = xs.len();
+    Interval {
+        mean: m,
+        half: if n >= 2 {
+            t975(n - 1) * s / (n as f64).sqrt()
+        } else {
+            f64::NAN
+        },
+        n,
+    }
+}
+
+/// The mean of each pile's values (piles with no values are left out).
+pub fn pile_means(piles: &[Vec<f64>]) -> Vec<Option<f64>> {
+    piles
+        .iter()
+        .map(|p| (!p.is_empty()).then(|| p.iter().sum::<f64>() / p.len() as f64))
+        .collect()
+}
+
+/// Ensemble mean over piles: the t-interval of the pile means.
+pub fn ensemble_mean(piles: &[Vec<f64>]) -> Interval {
+    let means: Vec<f64> = pile_means(piles).into_iter().flatten().collect();
+    mean_interval(&means)
+}
+
+/// Mean of `a − b`, paired by pile: the t-interval of the per-pile differences of pile means
+/// (a pile is used only if both have values).
+pub fn paired_difference(a: &[Vec<f64>], b: &[Vec<f64>]) -> Interval {
+    let d: Vec<f64> = pile_means(a)
+        .into_iter()
+        .zip(pile_means(b))
+        .filter_map(|(x, y)| Some(x? - y?))
+        .collect();
+    mean_interval(&d)
+}
+
+/// How much further from the reference a cell is than a baseline, paired by pile:
+/// the interval of |e_c| − |e_b| estimated pile by pile as s_c (c_k − r_k) − s_b (b_k − r_k),
+/// where c_k, b_k, r_k are pile k's means in the cell, the baseline and the reference and
+/// s_c, s_b the signs of the cell's and the baseline's ensemble errors (+1 for 0). Piles
+/// missing from any of the three are left out.
+pub fn paired_excess(
+    c: &[Vec<f64>],
+    b: &[Vec<f64>],
+    r: &[Vec<f64>],
+    sign_c: f64,
+    sign_b: f64,
+) -> Interval {
+    let sign = |x: f64| if x < 0.0 { -1.0 } else { 1.0 };
+    let (sc, sb) = (sign(sign_c), sign(sign_b));
+    let d: Vec<f64> = pile_means(c)
+        .into_iter()
+        .zip(pile_means(b))
+        .zip(pile_means(r))
+        .filter_map(|((x, y), z)| {
+            let (x, y, z) = (x?, y?, z?);
+            Some(sc * (x - z) - sb * (y - z))
+        })
+        .collect();
+    mean_interval(&d)
+}
+
+/// Standard deviation over all values of all piles, with a delete-one-pile jackknife 95 %
+/// interval (t with K − 1 degrees of freedom, K = piles with values).
+pub fn pooled_std(piles: &[Vec<f64>]) -> Interval {
+    let used: Vec<&Vec<f64>> = piles.iter().filter(|p| !p.is_empty()).collect();
+    let all: Vec<f64> = used.iter().flat_map(|p| p.iter().copied()).collect();
+    let (_, s) = mean_std(&all);
+    let k = used.len();
+    if k < 2 {
+        return Interval {
+            mean: s,
+            half: f64::NAN,
+            n: k,
+        };
+    }
+    let loo: Vec<f64> = (0..k)
+        .map(|i| {
+            let rest: Vec<f64> = used
+                .iter()
+                .enumerate()
+                .filter(|&(j, _)| j != i)
+                .flat_map(|(_, p)| p.iter().copied())
+                .collect();
+            mean_std(&rest).1
+        })
+        .collect();
+    let (lm, _) = mean_std(&loo);
+    let var = (k - 1) as f64 / k as f64 * loo.iter().map(|x| (x - lm) * (x - lm)).sum::<f64>();
+    Interval {
+        mean: s,
+        half: t975(k - 1) * var.sqrt(),
+        n: k,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Pcg32;
+
+    /// A standard normal deviate (Box–Muller on two PCG32 draws).
+    fn normal(rng: &mut Pcg32) -> f64 {
+        let u = (f64::from(rng.next_u32()) + 0.5) / 4_294_967_296.0;
+        let v = f64::from(rng.next_u32()) / 4_294_967_296.0;
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    }
+
+    /// K independent AR(1) series x_{t+1} = μ + a (x_t − μ) + σ ξ, each started in its
+    /// stationary law, M values each: one ensemble like a cell's piles at one Γ.
+    fn ensemble(rng: &mut Pcg32, k: usize, m: usize, mu: f64, a: f64) -> Vec<Vec<f64>> {
+        let sigma = 0.01;
+        let stationary = sigma / (1.0 - a * a).sqrt();
+        (0..k)
+            .map(|_| {
+                let mut x = mu + stationary * normal(rng);
+                (0..m)
+                    .map(|_| {
+                        let out = x;
+                        x = mu + a * (x - mu) + sigma * normal(rng);
+                        out
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn t_quantiles_match_the_tables() {
+        assert_eq!(t975(7), 2.365);
+        assert!((t975(31) - 2.040).abs() < 1e-3, "{}", t975(31));
+        assert!((t975(60) - 2.000).abs() < 1e-3, "{}", t975(60));
+        assert!((t975(120) - 1.980).abs() < 1e-3, "{}", t975(120));
+    }
+
+    /// The interval covers the true mean of strongly correlated taps (AR(1) with a = 0.8:
+    /// integrated autocorrelation time τ = (1 + a) / (2 (1 − a)) = 4.5 taps) at its stated
+    /// rate: of 400 intervals at 95 %, at least 90 % contain μ. The plain std/√n of all taps
+    /// pooled, which ignores the correlation, covers far less often — so the check can fail.
+    #[test]
+    fn intervals_cover_the_true_mean_of_correlated_taps() {
+        let mut rng = Pcg32::new(2026, 7);
+        let (mu, trials) = (0.75, 400);
+        let (mut covered, mut naive) = (0, 0);
+        for _ in 0..trials {
+            let e = ensemble(&mut rng, 8, 12, mu, 0.8);
+            let ci = ensemble_mean(&e);
+            covered += usize::from(ci.lo() <= mu && mu <= ci.hi());
+            let all: Vec<f64> = e.iter().flatten().copied().collect();
+            let (m, s) = mean_std(&all);
+            let h = 1.96 * s / (all.len() as f64).sqrt();
+            naive += usize::from(m - h <= mu && mu <= m + h);
+        }
+        let (rate, naive_rate) = (covered as f64 / trials as f64, naive as f64 / trials as f64);
+        println!("coverage {rate:.3}, naive std/√n {naive_rate:.3}");
+        assert!(rate >= 0.90, "coverage {rate}");
+        assert!(naive_rate < 0.85, "naive coverage {naive_rate}");
+    }
+
+    /// Paired differences cover the true shift, and pairing removes what two cells' piles
+    /// share: with a per-pile offset common to both (pile k of every cell starts from the
+    /// same seed), the paired interval is narrower than the unpaired one and detects a shift
+    /// that the unpaired one mostly misses.
+    #[test]
+    fn paired_differences_cover_the_true_shift_and_remove_the_shared_part() {
+        let mut rng = Pcg32::new(99, 1);
+        let (trials, shift) = (400, 0.015);
+        let (mut covered, mut detected, mut unpaired_detected, mut narrower) = (0, 0, 0, 0);
+        for _ in 0..trials {
+            let mut a = ensemble(&mut rng, 8, 12, 0.75 + shift, 0.8);
+            let mut b = ensemble(&mut rng, 8, 12, 0.75, 0.8);
+            for (pa, pb) in a.iter_mut().zip(&mut b) {
+                let shared = 0.02 * normal(&mut rng);
+                pa.iter_mut().for_each(|x| *x += shared);
+                pb.iter_mut().for_each(|x| *x += shared);
+            }
+            let d = paired_difference(&a, &b);
+            covered += usize::from(d.lo() <= shift && shift <= d.hi());
+            detected += usize::from(d.excludes_zero());
+            let (ia, ib) = (ensemble_mean(&a), ensemble_mean(&b));
+            let unpaired = Interval {
+                mean: ia.mean - ib.mean,
+                half: (ia.half * ia.half + ib.half * ib.half).sqrt(),
+                n: 8,
+            };
+            unpaired_detected += usize::from(unpaired.excludes_zero());
+            narrower += usize::from(d.half < unpaired.half);
+        }
+        let rate = |n: usize| n as f64 / trials as f64;
+        println!(
+            "coverage {:.3}, detected {:.3} paired vs {:.3} unpaired, narrower {:.3}",
+            rate(covered),
+            rate(detected),
+            rate(unpaired_detected),
+            rate(narrower)
+        );
+        assert!(rate(covered) >= 0.90, "coverage {}", rate(covered));
+        assert!(rate(narrower) >= 0.95, "narrower {}", rate(narrower));
+        assert!(
+            rate(detected) > 2.0 * rate(unpaired_detected),
+            "paired {} unpaired {}",
+            rate(detected),
+            rate(unpaired_detected)
+        );
+    }
+
+    /// The excess |e_c| − |e_b| is positive (and resolved) for a cell twice as far from the
+    /// reference as the baseline, on either side, and contains 0 for a cell as far as it.
+    #[test]
+    fn paired_excess_tells_a_worse_cell_from_an_equal_one() {
+        let mut rng = Pcg32::new(17, 2);
+        let (mut worse, mut worse_other_side, mut equal) = (0, 0, 0);
+        let trials = 200;
+        for _ in 0..trials {
+            let r = ensemble(&mut rng, 12, 3, 0.75, 0.5);
+            let shift = |rng: &mut Pcg32, d: f64| -> Vec<Vec<f64>> {
+                r.iter()
+                    .map(|p| p.iter().map(|x| x + d + 0.004 * normal(rng)).collect())
+                    .collect()
+            };
+            let b = shift(&mut rng, 0.02);
+            let c2 = shift(&mut rng, 0.04);
+            let c3 = shift(&mut rng, -0.04);
+            let c1 = shift(&mut rng, 0.02);
+            let e = |x: &[Vec<f64>]| paired_difference(x, &r).mean;
+            worse += usize::from(paired_excess(&c2, &b, &r, e(&c2), e(&b)).lo() > 0.0);
+            worse_other_side += usize::from(paired_excess(&c3, &b, &r, e(&c3), e(&b)).lo() > 0.0);
+            let x = paired_excess(&c1, &b, &r, e(&c1), e(&b));
+            equal += usize::from(x.lo() <= 0.0 && 0.0 <= x.hi());
+        }
+        let rate = |n: usize| n as f64 / trials as f64;
+        println!(
+            "worse detected {:.3}, on the other side {:.3}, equal covered {:.3}",
+            rate(worse),
+            rate(worse_other_side),
+            rate(equal)
+        );
+        assert!(rate(worse) > 0.95 && rate(worse_other_side) > 0.95);
+        assert!(rate(equal) >= 0.90, "{}", rate(equal));
+    }
+
+    /// Piles with no values (failed or not run) are left out, not counted as zeros.
+    #[test]
+    fn empty_piles_are_left_out() {
+        let piles = vec![vec![0.7, 0.72], vec![], vec![0.74]];
+        let m = ensemble_mean(&piles);
+        assert_eq!(m.n, 2);
+        assert!((m.mean - 0.725).abs() < 1e-12, "{m:?}");
+        let d = paired_difference(&piles, &[vec![0.7], vec![0.8], vec![]]);
+        assert_eq!((d.n, d.half.is_nan()), (1, true), "{d:?}");
+        assert!((d.mean - 0.01).abs() < 1e-12, "{d:?}");
+        let s = pooled_std(&piles);
+        assert_eq!(s.n, 2);
+        assert!(ensemble_mean(&[vec![], vec![]]).mean.is_nan());
+        // NaN survives a JSON round trip as null.
+        let json = serde_json::to_string(&d).unwrap();
+        assert!(json.contains("null"), "{json}");
+        let back: Interval = serde_json::from_str(&json).unwrap();
+        assert!(back.half.is_nan() && back.mean == d.mean);
+    }
+
+    /// The pooled standard deviation of stationary AR(1) piles estimates the stationary σ, and
+    /// its jackknife interval covers it at roughly the stated rate.
+    #[test]
+    fn pooled_std_estimates_the_stationary_fluctuation() {
+        let mut rng = Pcg32::new(5, 3);
+        let a: f64 = 0.5;
+        let truth = 0.01 / (1.0 - a * a).sqrt();
+        let (trials, mut covered) = (400, 0);
+        for _ in 0..trials {
+            let e = ensemble(&mut rng, 8, 12, 0.75, a);
+            let s = pooled_std(&e);
+            covered += usize::from(s.lo() <= truth && truth <= s.hi());
+        }
+        let rate = covered as f64 / trials as f64;
+        println!("coverage {rate:.3}");
+        assert!(rate >= 0.85, "coverage {rate}");
+    }
+}

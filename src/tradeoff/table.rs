@@ -1,0 +1,536 @@
+//! The trade-off's outputs, all from one [`Tradeoff`]: tradeoff.json (the owner of the
+//! format: everything, re-read by `--replot`), tradeoff.csv (one row per cell × Γ),
+//! tradeoff.md (the tables and the conclusions, stated by rule) and the Pareto plot.
+#![allow(clippy::float_arithmetic)]
+
+use super::{CellResult, Tradeoff, stats::Interval, write_atomic};
+use crate::run::RunError;
+use crate::scene::SOLVER_KINDS;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Write every output into `dir`.
+pub fn write_all(t: &Tradeoff, dir: &Path) -> Result<(), RunError> {
+    let w = |name: &str, text: String| write_atomic(&dir.join(name), &text);
+    w(
+        "tradeoff.json",
+        serde_json::to_string_pretty(t).expect("serialises") + "\n",
+    )?;
+    w("tradeoff.csv", csv(t))?;
+    w("tradeoff.md", markdown(t))?;
+    plot(t, &dir.join("pareto")).map_err(RunError::Failed)
+}
+
+fn pm(i: &Interval, scale: f64, digits: usize) -> String {
+    if i.mean.is_nan() {
+        return "—".into();
+    }
+    if i.half.is_nan() {
+        return format!("{:.*}", digits, i.mean * scale);
+    }
+    format!(
+        "{:.*} ± {:.*}",
+        digits,
+        i.mean * scale,
+        digits,
+        i.half * scale
+    )
+}
+
+fn signed(i: &Interval, scale: f64, digits: usize) -> String {
+    if i.mean.is_nan() {
+        return "—".into();
+    }
+    format!(
+        "{:+.*} ± {:.*}",
+        digits,
+        i.mean * scale,
+        digits,
+        i.half * scale
+    )
+}
+
+/// One row per cell × Γ.
+pub fn csv(t: &Tradeoff) -> String {
+    let mut s = String::from(
+        "solver,scalar,dt_factor,velocity_iterations,position_iterations,substeps,gamma,phi,phi_ci95,phi_area,phi_area_ci95,error,error_ci95,error_area,error_area_ci95,delta_phi,delta_phi_ci95,ms_per_tap,ms_per_tap_ci95,ms_per_step,steps_per_tap,taps,capped,piles,overlap_mean,overlap_max,energy_drift,within_paper,reference,paper\n",
+    );
+    for c in &t.cells {
+        for g in &c.gammas {
+            let _ = writeln!(
+                s,
+                "{},{},{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.2},{:.2},{:.4},{:.1},{},{},{},{:.6},{:.6},{},{},{},{}",
+                c.cell.solver,
+                c.cell.scalar,
+                c.cell.dt_factor,
+                c.cell.velocity_iterations,
+                c.cell.position_iterations,
+                c.cell.substeps,
+                g.gamma,
+                g.phi.mean,
+                g.phi.half,
+                g.phi_area.mean,
+                g.phi_area.half,
+                g.error.mean,
+                g.error.half,
+                g.error_area.mean,
+                g.error_area.half,
+                g.delta_phi.mean,
+                g.delta_phi.half,
+                c.ms_per_tap.mean,
+                c.ms_per_tap.half,
+                c.ms_per_step,
+                c.steps_per_tap,
+                c.taps,
+                c.capped,
+                c.piles,
+                c.overlap_mean,
+                c.overlap_max,
+                c.energy_drift.map_or(String::new(), |e| format!("{e:.3e}")),
+                c.within_paper.map_or(String::new(), |b| b.to_string()),
+                c.is_reference,
+                c.is_paper,
+            );
+        }
+    }
+    s
+}
+
+/// "yes", or "no" with the reason: the Γ values where the cell is significantly further from
+/// the reference than the paper setting (excess × 10⁻³), capped taps, failed piles.
+fn verdict(c: &CellResult) -> String {
+    match c.within_paper {
+        None => "—".into(),
+        Some(true) => "yes".into(),
+        Some(false) => {
+            let mut why: Vec<String> = c
+                .gammas
+                .iter()
+                .filter(|g| g.excess_over_paper.lo() > 0.0)
+                .map(|g| format!("Γ = {}: {}", g.gamma, signed(&g.excess_over_paper, 1e3, 1)))
+                .collect();
+            if c.gammas.iter().any(|g| !g.error.is_determined()) {
+                why.push("undetermined".into());
+            }
+            if c.capped > 0 {
+                why.push(format!("{} capped", c.capped));
+            }
+            if c.failed.is_some() {
+                why.push("failed pile".into());
+            }
+            format!("no ({})", why.join("; "))
+        }
+    }
+}
+
+fn mark(c: &CellResult) -> &'static str {
+    if c.is_reference {
+        " (reference)"
+    } else if c.is_paper {
+        " (paper)"
+    } else {
+        ""
+    }
+}
+
+/// The tables and the conclusions.
+#[allow(clippy::too_many_lines)]
+pub fn markdown(t: &Tradeoff) -> String {
+    let d = &t.design;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "Design: shape {}, {} particles; K = {} piles per cell (placement seeds {}–{}), each \
+         settled and tapped {} times at each Γ in {:?} in that order, the first {} at each Γ \
+         discarded: {} measured taps per Γ per cell. Reference: {}. Every ± is a 95 % \
+         confidence interval over the K independent piles (Student t, K − 1 degrees of freedom; \
+         a pile's taps are correlated, piles are not); errors φ − φ_ref are paired by pile.\n",
+        d.shape.label(),
+        d.particles,
+        d.piles,
+        d.seed,
+        d.seed + d.piles as u64 - 1,
+        d.taps,
+        d.gammas,
+        d.discard,
+        d.piles * (d.taps - d.discard),
+        t.reference().map_or("—".into(), |c| c.label.clone()),
+    );
+    let gh: Vec<String> = d.gammas.iter().map(|g| format!("Γ = {g}")).collect();
+    // Cost and error.
+    let _ = writeln!(
+        s,
+        "### Cost and error in φ (× 10⁻³)\n\n| solver | scalar | δt × | iterations / sub-steps | ms/tap | steps/tap | ms/step | {} | within the paper's error (excess × 10⁻³) | capped taps |\n|---|---|---|---|---|---|---|{}---|---|",
+        gh.iter()
+            .map(|g| format!("φ − φ_ref, {g}"))
+            .collect::<Vec<_>>()
+            .join(" | "),
+        "---|".repeat(d.gammas.len())
+    );
+    for c in &t.cells {
+        let errs: Vec<String> = c
+            .gammas
+            .iter()
+            .map(|g| {
+                if c.is_reference {
+                    "0".into()
+                } else {
+                    signed(&g.error, 1e3, 1)
+                }
+            })
+            .collect();
+        let _ = writeln!(
+            s,
+            "| {}{} | {} | {} | {} | {} | {:.0} | {:.3} | {} | {} | {}/{}{} |",
+            c.cell.solver_label(),
+            mark(c),
+            c.cell.scalar_label(),
+            c.cell.dt_factor,
+            c.cell.knob(),
+            pm(&c.ms_per_tap, 1.0, 0),
+            c.steps_per_tap,
+            c.ms_per_step,
+            errs.join(" | "),
+            verdict(c),
+            c.capped,
+            c.taps,
+            c.failed
+                .as_ref()
+                .map(|f| format!(" (failed: {f})"))
+                .unwrap_or_default(),
+        );
+    }
+    // φ and Δφ.
+    let _ = writeln!(
+        s,
+        "\n### φ and its fluctuation Δφ\n\n| setting | {} | {} |\n|---|{}{}",
+        gh.iter()
+            .map(|g| format!("φ, {g}"))
+            .collect::<Vec<_>>()
+            .join(" | "),
+        gh.iter()
+            .map(|g| format!("Δφ × 10³, {g}"))
+            .collect::<Vec<_>>()
+            .join(" | "),
+        "---|".repeat(d.gammas.len()),
+        "---|".repeat(d.gammas.len())
+    );
+    for c in &t.cells {
+        let phis: Vec<String> = c.gammas.iter().map(|g| pm(&g.phi, 1.0, 4)).collect();
+        let dphis: Vec<String> = c.gammas.iter().map(|g| pm(&g.delta_phi, 1e3, 1)).collect();
+        let _ = writeln!(
+            s,
+            "| {}{} | {} | {} |",
+            c.label,
+            mark(c),
+            phis.join(" | "),
+            dphis.join(" | ")
+        );
+    }
+    // Contrasts.
+    if !t.contrasts.is_empty() {
+        let _ = writeln!(
+            s,
+            "\n### One change at a time (× 10⁻³, paired by pile)\n\n| change | {} |\n|---|{}",
+            gh.join(" | "),
+            "---|".repeat(d.gammas.len())
+        );
+        for c in &t.contrasts {
+            let v: Vec<String> = c.gammas.iter().map(|(_, i)| signed(i, 1e3, 1)).collect();
+            let _ = writeln!(s, "| {} | {} |", c.what, v.join(" | "));
+        }
+    }
+    // Overlap, energy, closed forms.
+    let _ = writeln!(
+        s,
+        "\n### Overlap, energy and closed forms\n\nOverlaps in r after each tap (all piles). Energy drift: ΔE/(M g r) of pile 0, settled, held awake 10 time units. Closed forms (`closed_form.rs`, sleeping off): rebound ÷ approach speed of a square dropped from 12.5, relative to ε; sliding acceleration on an incline (tan θ = 0.7, μ = 0.5) relative to g(sin θ − μ cos θ); a column of ten squares over 20 time units: mean and largest overlap, creep (sinking speed of the top square, r per time unit).\n\n| setting | overlap mean | overlap max | energy drift | bounce error | incline error | column overlap mean | column overlap max | column creep |\n|---|---|---|---|---|---|---|---|---|"
+    );
+    for c in &t.cells {
+        let p = c.probes;
+        let f = |x: Option<f64>, w: &dyn Fn(f64) -> String| {
+            x.filter(|v| v.is_finite()).map_or("—".into(), w)
+        };
+        let _ = writeln!(
+            s,
+            "| {}{} | {:.4} | {:.4} | {} | {} | {} | {} | {} | {} |",
+            c.label,
+            mark(c),
+            c.overlap_mean,
+            c.overlap_max,
+            f(c.energy_drift, &|e| format!("{e:+.2e}")),
+            f(p.map(|p| p.bounce_error), &|e| format!(
+                "{:+.1} %",
+                100.0 * e
+            )),
+            f(p.map(|p| p.incline_error), &|e| format!(
+                "{:+.2} %",
+                100.0 * e
+            )),
+            f(p.map(|p| p.column_overlap_mean), &|e| format!("{e:.4}")),
+            f(p.map(|p| p.column_overlap_max), &|e| format!("{e:.4}")),
+            f(p.map(|p| p.column_creep), &|e| format!("{e:+.1e}")),
+        );
+    }
+    for c in t.cells.iter().filter(|c| c.probes_failed.is_some()) {
+        let _ = writeln!(
+            s,
+            "\n{}: the closed-form probes failed: {}.",
+            c.label,
+            c.probes_failed.as_deref().unwrap_or_default()
+        );
+    }
+    s.push_str(&conclusions(t));
+    s
+}
+
+/// The conclusions, each decided by a stated rule.
+pub fn conclusions(t: &Tradeoff) -> String {
+    let mut s = String::from("\n### What the run decides (by rule)\n\n");
+    // The ruler's resolution: how large a difference in φ the design can tell from noise.
+    let mut halves: Vec<f64> = t
+        .cells
+        .iter()
+        .filter(|c| !c.is_reference)
+        .flat_map(|c| c.gammas.iter().map(|g| g.error.half))
+        .filter(|h| h.is_finite())
+        .collect();
+    halves.sort_by(f64::total_cmp);
+    if !halves.is_empty() {
+        let _ = writeln!(
+            s,
+            "- **Resolution**: the half-width of the 95 % interval of φ − φ_ref is {:.4}–{:.4} (median {:.4}) over the cells and Γ values: differences smaller than that are not resolved by this design (the half-width shrinks as 1/√K).",
+            halves[0],
+            halves[halves.len() - 1],
+            halves[halves.len() / 2]
+        );
+    }
+    let Some(paper) = t.paper() else {
+        s.push_str("- No paper cell (Box2D 2.x, Fx, δt × 1, 20/20) in this design: nothing to compare with.\n");
+        return s;
+    };
+    // How far is the paper's setting from the reference, and what does δt alone do?
+    let all: Vec<String> = paper
+        .gammas
+        .iter()
+        .map(|g| format!("Γ = {}: {}", g.gamma, signed(&g.error, 1.0, 4)))
+        .collect();
+    let verdict = if paper.gammas.iter().any(|g| !g.error.is_determined()) {
+        "cannot be compared with the reference at every Γ (too few piles finished)"
+    } else if paper.gammas.iter().any(|g| g.error.excludes_zero()) {
+        "differs from the reference (an interval of φ − φ_ref excludes 0)"
+    } else {
+        "is not distinguishable from the reference at any Γ (every interval of φ − φ_ref contains 0)"
+    };
+    let _ = writeln!(
+        s,
+        "- **The paper's setting** (Box2D 2.x, Fx, δt × 1, 20/20) {verdict}: {}.",
+        all.join("; ")
+    );
+    for c in t
+        .contrasts
+        .iter()
+        .filter(|c| c.what.starts_with("δt × 1 − δt × 0.5"))
+    {
+        let v: Vec<String> = c
+            .gammas
+            .iter()
+            .map(|(g, i)| format!("Γ = {g}: {}", signed(i, 1.0, 4)))
+            .collect();
+        let verdict = if c.gammas.iter().any(|(_, i)| !i.is_determined()) {
+            "undetermined"
+        } else if c.gammas.iter().any(|(_, i)| i.excludes_zero()) {
+            "**biases φ**"
+        } else {
+            "does not bias φ detectably"
+        };
+        let _ = writeln!(
+            s,
+            "- **δt × 1 against δt × 0.5**, {}: the paper's time step {verdict} ({}).",
+            c.what.trim_start_matches("δt × 1 − δt × 0.5 "),
+            v.join("; ")
+        );
+    }
+    let _ = writeln!(
+        s,
+        "- **Rule for \"equal accuracy\"**: a cell is within the paper setting's error when at no Γ it is significantly further from the reference than the paper setting — the 95 % interval of |φ − φ_ref| − |φ_paper − φ_ref|, paired by pile, does not lie wholly above 0 — with every pile finished and no capped tap. {} of the {} other cells (neither the paper's nor the reference) pass.",
+        t.cells
+            .iter()
+            .filter(|c| !c.is_paper && !c.is_reference && c.within_paper == Some(true))
+            .count(),
+        t.cells
+            .iter()
+            .filter(|c| !c.is_paper && !c.is_reference)
+            .count()
+    );
+    let paper_ms = paper.ms_per_tap.mean;
+    match t.cheapest_within_paper(None) {
+        Some(c) => {
+            // Others whose cost interval overlaps the cheapest's: a tie within timing noise.
+            let ties: Vec<String> = t
+                .cells
+                .iter()
+                .filter(|o| o.within_paper == Some(true) && o.label != c.label)
+                .filter(|o| o.ms_per_tap.lo() <= c.ms_per_tap.hi())
+                .map(|o| format!("{} ({})", o.label, pm(&o.ms_per_tap, 1.0, 0)))
+                .collect();
+            let _ = writeln!(
+                s,
+                "- **The cheapest setting within the paper's error**: {} at {} ms/tap, {:.2}× the paper setting's {:.0} ms/tap{}.",
+                c.label,
+                pm(&c.ms_per_tap, 1.0, 0),
+                c.ms_per_tap.mean / paper_ms,
+                paper_ms,
+                if ties.is_empty() {
+                    String::new()
+                } else {
+                    format!("; within its timing interval also: {}", ties.join(", "))
+                }
+            );
+        }
+        None => s.push_str("- No cell is within the paper's error.\n"),
+    }
+    for solver in SOLVER_KINDS {
+        if let Some(c) = t.cheapest_within_paper(Some(solver)) {
+            let _ = writeln!(
+                s,
+                "- Cheapest {} setting within the paper's error: {} ({} ms/tap, {:.2}× the paper's).",
+                c.cell.solver_label(),
+                c.label,
+                pm(&c.ms_per_tap, 1.0, 0),
+                c.ms_per_tap.mean / paper_ms
+            );
+        } else if t.cells.iter().any(|c| c.cell.solver == solver) {
+            let label = if solver == SOLVER_KINDS[1] {
+                "soft step"
+            } else {
+                "2.x"
+            };
+            let _ = writeln!(s, "- No {label} setting is within the paper's error.");
+        }
+    }
+    s
+}
+
+/// The Pareto plot: cost (ms per tap, log) against the largest |φ − φ_ref| over Γ, with the
+/// 95 % interval of that error as a bar; one colour per solver, one marker per scalar.
+pub fn plot(t: &Tradeoff, stem: &Path) -> Result<(), String> {
+    use plotters::prelude::*;
+    crate::report::register_font();
+    // (x, y, lo, hi) per cell, y = the |error| at the Γ where it reaches highest.
+    let pts: Vec<(f64, f64, f64, f64)> = t
+        .cells
+        .iter()
+        .map(|c| {
+            let g = c
+                .gammas
+                .iter()
+                .filter(|g| g.error.is_determined())
+                .max_by(|a, b| a.error.abs_upper().total_cmp(&b.error.abs_upper()));
+            let (y, h) = g.map_or((0.0, 0.0), |g| (g.error.mean.abs(), g.error.half));
+            (c.ms_per_tap.mean.max(1e-3), y, (y - h).max(0.0), y + h)
+        })
+        .collect();
+    fn draw<DB: DrawingBackend>(
+        root: &DrawingArea<DB, plotters::coord::Shift>,
+        t: &Tradeoff,
+        pts: &[(f64, f64, f64, f64)],
+    ) -> Result<(), String>
+    where
+        DB::ErrorType: 'static,
+    {
+        let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+        root.fill(&WHITE).map_err(e)?;
+        let xmax = pts.iter().map(|p| p.0).fold(1.0, f64::max) * 1.4;
+        let xmin = pts.iter().map(|p| p.0).fold(f64::MAX, f64::min) * 0.7;
+        let ymax = pts.iter().map(|p| p.3).fold(1e-3, f64::max) * 1.15;
+        let mut chart = ChartBuilder::on(root)
+            .caption(
+                "Speed/accuracy trade: cost per tap vs error in mean φ (95 % intervals)",
+                ("sans-serif", 26),
+            )
+            .margin(20)
+            .x_label_area_size(60)
+            .y_label_area_size(90)
+            .build_cartesian_2d((xmin..xmax).log_scale(), 0.0..ymax)
+            .map_err(e)?;
+        chart
+            .configure_mesh()
+            .x_desc("cost: ms of CPU per tap (log scale)")
+            .y_desc("largest |φ − φ_ref| over Γ")
+            .label_style(("sans-serif", 18))
+            .draw()
+            .map_err(e)?;
+        let colour = |solver: &str| {
+            if solver == SOLVER_KINDS[1] {
+                RGBColor(0, 130, 60)
+            } else {
+                RGBColor(190, 0, 0)
+            }
+        };
+        for (c, &(x, y, lo, hi)) in t.cells.iter().zip(pts) {
+            let col = colour(&c.cell.solver);
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![(x, lo), (x, hi)],
+                    col.stroke_width(2),
+                )))
+                .map_err(e)?;
+            if c.cell.scalar == "f64" {
+                chart
+                    .draw_series(std::iter::once(TriangleMarker::new(
+                        (x, y),
+                        8,
+                        col.filled(),
+                    )))
+                    .map_err(e)?;
+            } else {
+                chart
+                    .draw_series(std::iter::once(Circle::new((x, y), 6, col.filled())))
+                    .map_err(e)?;
+            }
+            let label = format!("δt×{} {}{}", c.cell.dt_factor, c.cell.knob(), mark(c));
+            let at = EmptyElement::at((x, y))
+                + Text::new(label, (9, -6), ("sans-serif", 14).into_font().color(&col));
+            chart.draw_series(std::iter::once(at)).map_err(e)?;
+        }
+        // Legend entries.
+        for (name, solver, f64_marker) in [
+            ("2.x, Fx", SOLVER_KINDS[0], false),
+            ("2.x, f64", SOLVER_KINDS[0], true),
+            ("soft step, Fx", SOLVER_KINDS[1], false),
+            ("soft step, f64", SOLVER_KINDS[1], true),
+        ] {
+            let col = colour(solver);
+            chart
+                .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
+                .map_err(e)?
+                .label(name)
+                .legend(move |(x, y)| -> DynElement<'static, DB, (i32, i32)> {
+                    if f64_marker {
+                        TriangleMarker::new((x + 10, y), 8, col.filled()).into_dyn()
+                    } else {
+                        Circle::new((x + 10, y), 6, col.filled()).into_dyn()
+                    }
+                });
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 18))
+            .draw()
+            .map_err(e)?;
+        Ok(())
+    }
+    let svg = stem.with_extension("svg");
+    {
+        let root = SVGBackend::new(&svg, (1300, 900)).into_drawing_area();
+        draw(&root, t, &pts)?;
+        root.present().map_err(|e| e.to_string())?;
+    }
+    let png = stem.with_extension("png");
+    let root = BitMapBackend::new(&png, (1300, 900)).into_drawing_area();
+    draw(&root, t, &pts)?;
+    root.present().map_err(|e| e.to_string())?;
+    Ok(())
+}

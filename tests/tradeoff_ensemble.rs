@@ -1,0 +1,161 @@
+//! Contract: the ensemble trade-off (`polytap tradeoff`) is a sweep like any other — its
+//! results do not depend on the number of workers, an interrupted one resumes to the same
+//! results, a directory holding another design is refused and left untouched, and bad options
+//! get exit 2 with a line naming the problem. (Its statistics are tested on synthetic data in
+//! `tradeoff::stats`; its closed forms in `closed_form`.)
+
+use polytap::scene::ShapeSpec;
+use polytap::tradeoff::{Cell, Design, Progress, Tradeoff, run};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn scratch(name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("tradeoff_ensemble")
+        .join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// Three cells (the paper's setting, the soft step, the reference) on 3 piles of 30
+/// pentagons, 2 taps at each of Γ = 4, 2.
+fn tiny() -> Design {
+    Design {
+        shape: ShapeSpec::Sides(5),
+        particles: 30,
+        piles: 3,
+        seed: 11,
+        gammas: vec![4.0, 2.0],
+        taps: 2,
+        discard: 1,
+        cells: vec![
+            Cell::box2d("fixed", 1.0, 20, 20),
+            Cell::soft("fixed", 1.0, 4),
+            Cell::box2d("f64", 0.5, 50, 50),
+        ],
+    }
+}
+
+const QUIET: Progress = Progress {
+    quiet: true,
+    label: "test",
+};
+
+/// Everything but the CPU times.
+fn physics(t: &Tradeoff) -> Vec<String> {
+    t.cells
+        .iter()
+        .map(|c| {
+            format!(
+                "{} {:?} {} {} {} {:?} {:?} {:?}",
+                c.label,
+                c.gammas,
+                c.steps_per_tap,
+                c.capped,
+                c.overlap_max,
+                c.energy_drift,
+                c.probes,
+                c.within_paper
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn one_and_two_workers_and_a_resumed_run_give_the_same_results() {
+    let d = tiny();
+    let (a, b) = (scratch("one"), scratch("two"));
+    let ta = run(&d, &a, 1, &QUIET).unwrap();
+    let tb = run(&d, &b, 2, &QUIET).unwrap();
+    assert_eq!(physics(&ta), physics(&tb));
+    // The reference's error is zero; the others measured something at every Γ.
+    let r = ta.reference().unwrap();
+    assert!(r.cell.scalar == "f64" && r.cell.dt_factor == 0.5);
+    assert!(r.gammas.iter().all(|g| g.error.mean == 0.0));
+    for c in &ta.cells {
+        assert_eq!(c.piles, 3, "{}", c.label);
+        assert!(c.gammas.iter().all(|g| g.phi.n == 3 && g.phi.mean > 0.3));
+        assert!(c.probes.is_some());
+    }
+    // Interrupt: remove two piles' results and one cell's probes, and run again.
+    let units = a.join("units");
+    std::fs::remove_file(units.join("fixed-2x-dt1-20-20").join("pile-1.json")).unwrap();
+    std::fs::remove_file(units.join("f64-2x-dt0.5-50-50").join("pile-2.json")).unwrap();
+    std::fs::remove_file(units.join("fixed-soft-dt1-s4").join("probes.json")).unwrap();
+    let tc = run(&d, &a, 2, &QUIET).unwrap();
+    assert_eq!(physics(&ta), physics(&tc));
+    // A finished trade-off rerun computes nothing: no unit file is rewritten.
+    let unit = units.join("fixed-2x-dt1-20-20").join("pile-0.json");
+    let stamp = std::fs::metadata(&unit).unwrap().modified().unwrap();
+    let td = run(&d, &a, 1, &QUIET).unwrap();
+    assert_eq!(physics(&ta), physics(&td));
+    assert_eq!(stamp, std::fs::metadata(&unit).unwrap().modified().unwrap());
+}
+
+#[test]
+fn a_directory_of_another_design_is_refused_and_left_untouched() {
+    let d = tiny();
+    let dir = scratch("other");
+    let mut one = d.clone();
+    one.cells.truncate(1);
+    one.piles = 2;
+    run(&one, &dir, 2, &QUIET).unwrap();
+    let before = std::fs::read(dir.join("design.json")).unwrap();
+    let table = std::fs::read(dir.join("tradeoff.json")).unwrap();
+    let e = run(&d, &dir, 2, &QUIET).unwrap_err().to_string();
+    assert!(e.contains("another design"), "{e}");
+    assert_eq!(before, std::fs::read(dir.join("design.json")).unwrap());
+    assert_eq!(table, std::fs::read(dir.join("tradeoff.json")).unwrap());
+}
+
+#[test]
+fn bad_options_exit_2_with_a_line_naming_the_problem() {
+    let out = scratch("cli");
+    for (args, says) in [
+        (vec!["--piles", "1"], "piles = 1"),
+        (
+            vec!["--taps", "2", "--discard", "2"],
+            "taps = 2 with discard = 2",
+        ),
+        (vec!["--gammas", "8,x"], "--gammas"),
+        (vec!["--jobs", "0"], "--jobs 0"),
+        (vec!["--particles", "0"], "count"),
+        (vec!["--shape", "2"], "shape"),
+        (vec!["--shape", "seven"], "--shape"),
+        (vec!["--piles", "100000"], "piles = 100000"),
+    ] {
+        let o = Command::new(env!("CARGO_BIN_EXE_polytap"))
+            .arg("tradeoff")
+            .args(&args)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(says), "{args:?}: {err}");
+        assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
+        assert!(!out.exists(), "{args:?} left {}", out.display());
+    }
+}
+
+/// The committed trade-off (`docs/tradeoff/`) is one run of the standard design: its tables
+/// are what `table::markdown` makes of its tradeoff.json, and `docs/tradeoff.md` shows them.
+#[test]
+fn the_committed_tables_are_the_committed_run() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = root.join("docs/tradeoff");
+    let t: Tradeoff =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("tradeoff.json")).unwrap()).unwrap();
+    assert_eq!(t.design, Design::standard());
+    let md = polytap::tradeoff::table::markdown(&t);
+    assert_eq!(
+        md,
+        std::fs::read_to_string(dir.join("tradeoff.md")).unwrap()
+    );
+    let doc = std::fs::read_to_string(root.join("docs/tradeoff.md")).unwrap();
+    assert!(
+        doc.contains(&md),
+        "docs/tradeoff.md does not show docs/tradeoff/tradeoff.md"
+    );
+}
