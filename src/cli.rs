@@ -76,7 +76,7 @@ enum Command {
 #[derive(Args, Debug)]
 struct TradeoffArgs {
     /// The short design (5 cells × 8 piles × 3 taps at each Γ: minutes) instead of the
-    /// standard one (27 cells × 12 piles × 4 taps: about an hour on 2 cores).
+    /// standard one (27 cells × 12 piles × 4 taps: about 45 minutes on 2 cores).
     #[arg(long)]
     quick: bool,
     /// The particle shape: a number of sides or "disk" (default: the design's, 5).

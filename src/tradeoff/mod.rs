@@ -485,11 +485,19 @@ pub struct CellResult {
     pub ms_per_tap: Interval,
     pub ms_per_step: f64,
     pub steps_per_tap: f64,
+    /// Steps per tap, interval over the piles' own means.
+    pub steps_per_tap_ci: Interval,
     pub taps: usize,
     pub capped: usize,
     pub gammas: Vec<GammaResult>,
+    /// Mean overlap of all contact points after all taps of all piles, and its interval over
+    /// the piles' own means.
     pub overlap_mean: f64,
+    pub overlap_mean_ci: Interval,
+    /// Largest overlap after any tap of any pile, and the interval of the piles' largest.
     pub overlap_max: f64,
+    pub overlap_max_ci: Interval,
+    /// Pile 0 only (one measurement, no interval).
     pub energy_drift: Option<f64>,
     /// Mean steps to settle the deposit, over the piles that did.
     pub settle_steps: f64,
@@ -625,6 +633,7 @@ pub fn aggregate(
         .map(|(ci, cell)| {
             let us = of(cell);
             let failed = us.iter().find_map(|u| u.failed.clone());
+            let ok: Vec<&UnitResult> = us.iter().copied().filter(|u| u.failed.is_none()).collect();
             let taps: usize = us.iter().map(|u| u.taps).sum();
             let steps: u64 = us.iter().map(|u| u.steps).sum();
             let ms: f64 = us.iter().map(|u| u.tap_ms).sum();
@@ -663,6 +672,21 @@ pub fn aggregate(
                 ms_per_tap: stats::mean_interval(&per_pile_ms),
                 ms_per_step: if steps > 0 { ms / steps as f64 } else { 0.0 },
                 steps_per_tap: steps as f64 / taps.max(1) as f64,
+                steps_per_tap_ci: stats::mean_interval(
+                    &ok.iter()
+                        .filter(|u| u.taps > 0)
+                        .map(|u| u.steps as f64 / u.taps as f64)
+                        .collect::<Vec<_>>(),
+                ),
+                overlap_mean_ci: stats::mean_interval(
+                    &ok.iter()
+                        .filter(|u| u.overlap_points > 0)
+                        .map(|u| u.overlap_sum / u.overlap_points as f64)
+                        .collect::<Vec<_>>(),
+                ),
+                overlap_max_ci: stats::mean_interval(
+                    &ok.iter().map(|u| u.overlap_max).collect::<Vec<_>>(),
+                ),
                 taps,
                 capped: us.iter().map(|u| u.capped).sum(),
                 gammas,

@@ -181,14 +181,14 @@ pub fn markdown(t: &Tradeoff) -> String {
             .collect();
         let _ = writeln!(
             s,
-            "| {}{} | {} | {} | {} | {} | {:.0} | {:.3} | {} | {} | {}/{}{} |",
+            "| {}{} | {} | {} | {} | {} | {} | {:.3} | {} | {} | {}/{}{} |",
             c.cell.solver_label(),
             mark(c),
             c.cell.scalar_label(),
             c.cell.dt_factor,
             c.cell.knob(),
             pm(&c.ms_per_tap, 1.0, 0),
-            c.steps_per_tap,
+            pm(&c.steps_per_tap_ci, 1.0, 0),
             c.ms_per_step,
             errs.join(" | "),
             verdict(c),
@@ -243,7 +243,7 @@ pub fn markdown(t: &Tradeoff) -> String {
     // Overlap, energy, closed forms.
     let _ = writeln!(
         s,
-        "\n### Overlap, energy and closed forms\n\nOverlaps in r after each tap (all piles). Energy drift: ΔE/(M g r) of pile 0, settled, held awake 10 time units. Closed forms (`closed_form.rs`, sleeping off): rebound ÷ approach speed of a square dropped from 12.5, relative to ε; sliding acceleration on an incline (tan θ = 0.7, μ = 0.5) relative to g(sin θ − μ cos θ); a column of ten squares over 20 time units: mean and largest overlap, creep (sinking speed of the top square, r per time unit).\n\n| setting | overlap mean | overlap max | energy drift | bounce error | incline error | column overlap mean | column overlap max | column creep |\n|---|---|---|---|---|---|---|---|---|"
+        "\n### Overlap, energy and closed forms\n\nOverlaps in r after each tap: the mean over the piles' mean overlaps, and the mean of the piles' largest overlaps, with their intervals, and in brackets the largest of all. Energy drift: ΔE/(M g r) of pile 0, settled, held awake 10 time units. Closed forms (`closed_form.rs`, sleeping off): rebound ÷ approach speed of a square dropped from 12.5, relative to ε; sliding acceleration on an incline (tan θ = 0.7, μ = 0.5) relative to g(sin θ − μ cos θ); a column of ten squares over 20 time units: mean and largest overlap, creep (sinking speed of the top square, r per time unit).\n\n| setting | overlap mean | overlap max | energy drift | bounce error | incline error | column overlap mean | column overlap max | column creep |\n|---|---|---|---|---|---|---|---|---|"
     );
     for c in &t.cells {
         let p = c.probes;
@@ -252,10 +252,11 @@ pub fn markdown(t: &Tradeoff) -> String {
         };
         let _ = writeln!(
             s,
-            "| {}{} | {:.4} | {:.4} | {} | {} | {} | {} | {} | {} |",
+            "| {}{} | {} | {} ({:.4}) | {} | {} | {} | {} | {} | {} |",
             c.label,
             mark(c),
-            c.overlap_mean,
+            pm(&c.overlap_mean_ci, 1.0, 5),
+            pm(&c.overlap_max_ci, 1.0, 4),
             c.overlap_max,
             f(c.energy_drift, &|e| format!("{e:+.2e}")),
             f(p.map(|p| p.bounce_error), &|e| format!(
