@@ -536,11 +536,20 @@ fn reproduce_command(a: ReproduceArgs) -> i32 {
         Ok(s) => s,
         Err(e) => return fail(EXIT_USAGE, e),
     };
-    if a.jobs == Some(0) {
-        return fail(
-            EXIT_USAGE,
-            "--jobs 0: at least one worker (allowed: 1 or more)",
-        );
+    match a.jobs {
+        Some(0) => {
+            return fail(
+                EXIT_USAGE,
+                "--jobs 0: at least one worker (allowed: 1 to 256)",
+            );
+        }
+        Some(j) if j > 256 => {
+            return fail(
+                EXIT_USAGE,
+                format!("--jobs {j}: at most 256 workers (allowed: 1 to 256)"),
+            );
+        }
+        _ => {}
     }
     let workers = a
         .jobs

@@ -415,6 +415,15 @@ impl Scene {
         }
         finite_in("gravity.x", self.gravity.x, -1000.0, 1000.0)?;
         finite_in("gravity.y", self.gravity.y, -1000.0, 1000.0)?;
+        // The pile rests on the floor and a tap lifts the box against gravity: gravity must
+        // point down (a sideways component is allowed), or no pile ever comes to rest.
+        if self.gravity.y > -1e-3 {
+            return Err(SceneError::key(
+                "gravity.y",
+                self.gravity.y,
+                "-1000 ≤ y ≤ -0.001 (gravity must point down, towards the floor)",
+            ));
+        }
         for (pair, m) in [
             ("particle_particle", &self.materials.particle_particle),
             ("particle_wall", &self.materials.particle_wall),
@@ -558,11 +567,13 @@ impl Scene {
             (Some(r), None) => {
                 finite_in("protocol.ramp.from", r.from, 0.0, 1000.0)?;
                 finite_in("protocol.ramp.to", r.to, 0.0, r.from)?;
-                if !(r.step.is_finite() && r.step > 0.0 && r.step <= 1000.0) {
+                // Below 10⁻⁶ a step is not resolved by the schedule's Q32.32 Γ values (2⁻³² ≈
+                // 2.3 × 10⁻¹⁰ would round to 0 and the ramp would never advance).
+                if !(r.step.is_finite() && (1e-6..=1000.0).contains(&r.step)) {
                     return Err(SceneError::key(
                         "protocol.ramp.step",
                         r.step,
-                        "0 < step ≤ 1000",
+                        "10⁻⁶ ≤ step ≤ 1000",
                     ));
                 }
                 if (r.from - r.to) / r.step > 1_000_000.0 {

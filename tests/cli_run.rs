@@ -271,6 +271,32 @@ fn every_bad_input_exits_2_with_a_message_naming_the_problem() {
         (
             vec![
                 "--scene".into(),
+                edit(
+                    "levels = [2.0]",
+                    "ramp = { from = 0.0, to = 0.0, step = 1e-12 }",
+                )
+                .display()
+                .to_string(),
+            ],
+            "protocol.ramp.step",
+        ),
+        (
+            vec![
+                "--scene".into(),
+                edit("y = -1.0", "y = 1.0").display().to_string(),
+            ],
+            "gravity.y",
+        ),
+        (
+            vec![
+                "--scene".into(),
+                edit("y = -1.0", "y = 0.0").display().to_string(),
+            ],
+            "gravity must point down",
+        ),
+        (
+            vec![
+                "--scene".into(),
                 edit("friction = 0.5", "friction = -0.5")
                     .display()
                     .to_string(),

@@ -82,11 +82,16 @@ impl Schedule {
     /// step), then, if `back`, up again through the same values from the lowest to `from`, so
     /// both branches are measured on the same Γ grid (the lowest and highest values are visited
     /// once on each branch).
+    /// A step that rounds to zero gives the single level `from` (scene validation refuses
+    /// such steps; this keeps the loop finite regardless).
     pub fn ramp(from: Fx, to: Fx, step: Fx, back: bool) -> Vec<Level> {
         let mut levels = Vec::new();
         let slack = step * Fx::from_ratio(1, 100);
         let mut k = 0;
         loop {
+            if k > 0 && step <= Fx::ZERO {
+                break;
+            }
             let g = from - step * Fx::from_int(k);
             if g < to - slack {
                 break;
@@ -163,6 +168,14 @@ mod tests {
         assert_eq!(s.locate(250), (0, 250));
         assert_eq!(s.locate(251), (1, 1));
         assert!(!s.is_averaged(100) && s.is_averaged(101));
+    }
+
+    /// A step that rounds to zero in Q32.32 (1e-12 < 2⁻³²) cannot loop forever: one level.
+    #[test]
+    fn a_ramp_whose_step_rounds_to_zero_has_one_level() {
+        let levels = Schedule::ramp(fx(0.0), fx(0.0), fx(1e-12), false);
+        assert_eq!(levels.len(), 1);
+        assert_eq!(Schedule::ramp(fx(2.0), fx(0.0), Fx::ZERO, true).len(), 2);
     }
 
     #[test]
