@@ -260,12 +260,18 @@ struct RunArgs {
     max_wall: Option<String>,
 }
 
-/// Parse a duration: `90`, `90s`, `45m`, `2h`, `1h30m`, or `HH:MM:SS`.
+/// The longest `--max-wall` accepted: a year.
+const MAX_WALL_SECS: u64 = 366 * 86_400;
+
+/// Parse a duration: `90`, `90s`, `45m`, `2h`, `1h30m`, or `HH:MM:SS`; at most a year (a larger
+/// value, or one that would overflow, is refused rather than wrapped).
 pub fn parse_duration(s: &str) -> Result<Duration, String> {
     let bad = || {
-        format!("--max-wall {s:?} is not a duration (allowed: e.g. 90s, 45m, 2h, 1h30m, 01:30:00)")
+        format!(
+            "--max-wall {s:?} is not a duration (allowed: e.g. 90s, 45m, 2h, 1h30m, 01:30:00; at most 366d)"
+        )
     };
-    if s.contains(':') {
+    let total = if s.contains(':') {
         let parts: Vec<&str> = s.split(':').collect();
         if parts.len() != 3 {
             return Err(bad());
@@ -275,29 +281,40 @@ pub fn parse_duration(s: &str) -> Result<Duration, String> {
             .map(|p| p.parse::<u64>())
             .collect::<Result<_, _>>()
             .map_err(|_| bad())?;
-        return Ok(Duration::from_secs(n[0] * 3600 + n[1] * 60 + n[2]));
-    }
-    let mut total = 0u64;
-    let mut num = String::new();
-    for ch in s.chars() {
-        if ch.is_ascii_digit() {
-            num.push(ch);
-            continue;
+        n[0].checked_mul(3600)
+            .and_then(|h| h.checked_add(n[1].checked_mul(60)?))
+            .and_then(|t| t.checked_add(n[2]))
+            .ok_or_else(bad)?
+    } else {
+        let mut total = 0u64;
+        let mut num = String::new();
+        for ch in s.chars() {
+            if ch.is_ascii_digit() {
+                num.push(ch);
+                continue;
+            }
+            let v: u64 = num.parse().map_err(|_| bad())?;
+            num.clear();
+            let unit = match ch {
+                's' => 1,
+                'm' => 60,
+                'h' => 3600,
+                'd' => 86400,
+                _ => return Err(bad()),
+            };
+            total = v
+                .checked_mul(unit)
+                .and_then(|x| total.checked_add(x))
+                .ok_or_else(bad)?;
         }
-        let v: u64 = num.parse().map_err(|_| bad())?;
-        num.clear();
-        total += v * match ch {
-            's' => 1,
-            'm' => 60,
-            'h' => 3600,
-            'd' => 86400,
-            _ => return Err(bad()),
-        };
-    }
-    if !num.is_empty() {
-        total += num.parse::<u64>().map_err(|_| bad())?;
-    }
-    if total == 0 {
+        if !num.is_empty() {
+            total = total
+                .checked_add(num.parse::<u64>().map_err(|_| bad())?)
+                .ok_or_else(bad)?;
+        }
+        total
+    };
+    if total == 0 || total > MAX_WALL_SECS {
         return Err(bad());
     }
     Ok(Duration::from_secs(total))
@@ -828,5 +845,30 @@ fn run_command(a: RunArgs) -> i32 {
         Ok(RunEnd::WallLimit) => EXIT_WALL_LIMIT,
         Err(RunError::Input(m)) => fail(EXIT_USAGE, m),
         Err(RunError::Failed(m)) => fail(EXIT_FAILED, m),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_duration;
+
+    #[test]
+    fn durations_parse_and_absurd_ones_are_refused_not_wrapped() {
+        assert_eq!(parse_duration("1h30m").unwrap().as_secs(), 5400);
+        assert_eq!(parse_duration("01:30:00").unwrap().as_secs(), 5400);
+        assert_eq!(parse_duration("90").unwrap().as_secs(), 90);
+        for bad in [
+            "0",
+            "367d",
+            "99999999999999999999h",
+            "18446744073709551615s",
+            "5124095576030431h",
+            "5124095576030431:00:00",
+            "1x",
+            "",
+        ] {
+            let e = parse_duration(bad).unwrap_err();
+            assert!(e.contains("at most 366d"), "{bad}: {e}");
+        }
     }
 }

@@ -378,7 +378,7 @@ impl Scene {
                     &format!("{MIN_POLYGON_SIDES}..={MAX_POLYGON_SIDES} sides, or \"disk\""),
                 ));
             }
-            ShapeSpec::Name(s) if s != "disk" => {
+            ShapeSpec::Name(s) if !s.eq_ignore_ascii_case("disk") => {
                 return Err(SceneError::key(
                     "particles.shape",
                     format!("{s:?} is not a shape"),
@@ -743,4 +743,20 @@ fn one_line(s: &str) -> String {
         .filter(|l| !l.is_empty() && !echo(l))
         .collect::<Vec<_>>()
         .join(": ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `--shape DISK` is accepted, so a scene file's `shape = "DISK"` is too.
+    #[test]
+    fn disk_is_accepted_in_any_case_as_on_the_command_line() {
+        let text = preset_text("quick")
+            .unwrap()
+            .replacen("shape = 5 ", "shape = \"DISK\" ", 1);
+        let s = Scene::from_toml(&text).unwrap();
+        s.validate().unwrap();
+        assert_eq!(s.shape_kind(), ShapeKind::Disk);
+    }
 }

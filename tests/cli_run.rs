@@ -258,6 +258,15 @@ fn every_bad_input_exits_2_with_a_message_naming_the_problem() {
         ),
         (vec!["--preset".into(), "nope".into()], "no preset named"),
         (
+            vec![
+                "--preset".into(),
+                "quick".into(),
+                "--max-wall".into(),
+                "5124095576030431h".into(),
+            ],
+            "--max-wall",
+        ),
+        (
             vec!["--scene".into(), "/no/such/file.toml".into()],
             "cannot read scene file",
         ),
