@@ -260,6 +260,18 @@ struct RunArgs {
     max_wall: Option<String>,
 }
 
+/// Worker threads from `--jobs`: 1 to 256, or one per core when not given.
+fn workers(jobs: Option<usize>) -> Result<usize, String> {
+    match jobs {
+        Some(0) => Err("--jobs 0: at least one worker (allowed: 1 to 256)".into()),
+        Some(j) if j > 256 => Err(format!(
+            "--jobs {j}: at most 256 workers (allowed: 1 to 256)"
+        )),
+        Some(j) => Ok(j),
+        None => Ok(std::thread::available_parallelism().map_or(1, |n| n.get())),
+    }
+}
+
 /// The longest `--max-wall` accepted: a year.
 const MAX_WALL_SECS: u64 = 366 * 86_400;
 
@@ -429,13 +441,9 @@ fn tradeoff_command(a: TradeoffArgs) -> i32 {
             Err(e) => return fail(EXIT_USAGE, e),
         }
     }
-    let jobs = match a.jobs {
-        Some(0) => return fail(EXIT_USAGE, "--jobs 0: at least 1 worker"),
-        Some(j) if j > 256 => {
-            return fail(EXIT_USAGE, format!("--jobs {j}: at most 256 workers"));
-        }
-        Some(j) => j,
-        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    let jobs = match workers(a.jobs) {
+        Ok(j) => j,
+        Err(e) => return fail(EXIT_USAGE, e),
     };
     if let Err(e) = d.validate() {
         return fail(EXIT_USAGE, format!("tradeoff: {e}"));
@@ -553,24 +561,10 @@ fn reproduce_command(a: ReproduceArgs) -> i32 {
         Ok(s) => s,
         Err(e) => return fail(EXIT_USAGE, e),
     };
-    match a.jobs {
-        Some(0) => {
-            return fail(
-                EXIT_USAGE,
-                "--jobs 0: at least one worker (allowed: 1 to 256)",
-            );
-        }
-        Some(j) if j > 256 => {
-            return fail(
-                EXIT_USAGE,
-                format!("--jobs {j}: at most 256 workers (allowed: 1 to 256)"),
-            );
-        }
-        _ => {}
-    }
-    let workers = a
-        .jobs
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let workers = match workers(a.jobs) {
+        Ok(j) => j,
+        Err(e) => return fail(EXIT_USAGE, e),
+    };
     let out = a
         .out
         .clone()

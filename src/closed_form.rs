@@ -65,15 +65,9 @@ fn world_of<S: Scalar>(mut config: WorldConfig<S>, shape: Shape<S>, at: &[Vec2<S
     World::new(config, vec![shape], &bodies).expect("a probe's world is valid")
 }
 
-/// Rebound ratio of a square dropped flat from 12.5 above the floor, relative to ε.
-pub fn bounce<S: Scalar>(config: WorldConfig<S>) -> Result<f64, StepError> {
-    let eps = config.materials.particle_wall.restitution.to_f64();
-    let shape = square::<S>();
-    let lowest = shape.inradius() + shape.skin() + config.container.wall_skin;
-    let x = config.container.width.to_f64() / 2.0;
-    let p = Vec2::new(S::from_f64(x), lowest + S::from_f64(12.5));
-    let mut w = world_of(config, shape, &[p]);
-    let steps = (12.0 / config.solver.dt.to_f64()).ceil() as usize;
+/// Step `w` (body 0 falling) at most `steps` times: the fastest downward speed before the
+/// first impact and the fastest upward speed after it, stopping once the rebound is over.
+pub fn drop_speeds<S: Scalar>(w: &mut World<S>, steps: usize) -> Result<(f64, f64), StepError> {
     let (mut down, mut up, mut hit) = (0.0f64, 0.0f64, false);
     for _ in 0..steps {
         w.step()?;
@@ -92,6 +86,18 @@ pub fn bounce<S: Scalar>(config: WorldConfig<S>) -> Result<f64, StepError> {
             }
         }
     }
+    Ok((down, up))
+}
+
+/// Rebound ratio of a square dropped flat from 12.5 above the floor, relative to ε.
+pub fn bounce<S: Scalar>(config: WorldConfig<S>) -> Result<f64, StepError> {
+    let eps = config.materials.particle_wall.restitution.to_f64();
+    let shape = square::<S>();
+    let lowest = shape.inradius() + shape.skin() + config.container.wall_skin;
+    let x = config.container.width.to_f64() / 2.0;
+    let p = Vec2::new(S::from_f64(x), lowest + S::from_f64(12.5));
+    let mut w = world_of(config, shape, &[p]);
+    let (down, up) = drop_speeds(&mut w, (12.0 / config.solver.dt.to_f64()).ceil() as usize)?;
     Ok(if down > 0.0 && eps > 0.0 {
         up / down / eps - 1.0
     } else {

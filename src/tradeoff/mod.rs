@@ -790,19 +790,16 @@ fn probe_path(out: &Path, cell: &Cell) -> PathBuf {
     out.join("units").join(cell.id()).join("probes.json")
 }
 
-/// Write `text` to `path` through a temporary file (named for this process) and a rename, so
-/// that a kill leaves either the whole file or none.
+/// Write `text` to `path` with the project's atomic write (`checkpoint::write_atomic`: a
+/// temporary file, fsync, rename), creating the directory first: a kill leaves either the
+/// whole file or none.
 pub(crate) fn write_atomic(path: &Path, text: &str) -> Result<(), RunError> {
     let fail =
         |e: std::io::Error| RunError::Failed(format!("cannot write {}: {e}", path.display()));
     if let Some(d) = path.parent() {
         std::fs::create_dir_all(d).map_err(fail)?;
     }
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(format!(".tmp{}", std::process::id()));
-    let tmp = PathBuf::from(tmp);
-    std::fs::write(&tmp, text).map_err(fail)?;
-    std::fs::rename(&tmp, path).map_err(fail)
+    crate::state::checkpoint::write_atomic(path, text.as_bytes()).map_err(fail)
 }
 
 fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<Option<T>, RunError> {

@@ -32,25 +32,7 @@ pub fn drop_test(config: WorldConfig<Fx>, kind: ShapeKind, drop: f64) -> (f64, f
     let lowest = shape.inradius() + shape.skin() + config.container.wall_skin;
     let y0 = lowest + Fx::from_num(drop);
     let mut w = one_body(config, shape, Vec2::new(Fx::from_num(12.4), y0), Vec2::ZERO);
-    let (mut down, mut up, mut hit) = (0.0f64, 0.0f64, false);
-    for _ in 0..4000 {
-        w.step().unwrap();
-        let vy = w.velocities()[0].y.to_f64();
-        if !hit {
-            if vy < 0.0 {
-                down = down.max(-vy);
-            } else if down > 0.0 {
-                hit = true;
-            }
-        }
-        if hit {
-            up = up.max(vy);
-            if vy < 0.0 {
-                break; // the rebound is over
-            }
-        }
-    }
-    (down, up)
+    polytap::closed_form::drop_speeds(&mut w, 4000).unwrap()
 }
 
 /// A square resting flat on the floor of a wide box, under gravity tilted by θ (tan θ given),
