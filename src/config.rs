@@ -74,7 +74,8 @@ pub struct SolverParams<S> {
     /// Position-correction sweeps per step (at most; they stop early once every contact is
     /// within 3 slops). Box2D 2.0 used one count for both; the paper's 20 is taken for both.
     pub position_iterations: u32,
-    /// Penetration allowed before position correction pushes (b2_linearSlop = 0.005).
+    /// Penetration allowed before position correction pushes (b2_linearSlop = 0.005); the
+    /// soft step's push-out leaves the same overlap alone (`soft.rs`).
     pub linear_slop: S,
     /// Fraction of the remaining overlap corrected per position sweep (b2_baumgarte = 0.2).
     pub baumgarte: S,

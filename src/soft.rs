@@ -22,7 +22,8 @@
 //!
 //! The soft constraint is an implicit spring–damper of frequency f (`contact_hertz`) and
 //! damping ratio ζ: with ω = 2πf, a₁ = 2ζ + hω, a₂ = hω·a₁, a₃ = 1 / (1 + a₂), an overlap s < 0
-//! asks for the velocity `bias = max(a₂a₃·ω/a₁ · s, −contact_speed)` and the impulse is
+//! asks for the velocity `bias = max(a₂a₃·ω/a₁ · min(s + slop, 0), −contact_speed)` (`slop` =
+//! `linear_slop`: an overlap up to it is not pushed out) and the impulse is
 //!
 //! ```text
 //! Δλ = −m_n (a₂a₃ · v_n + bias) − a₃ · λ          (soft solve)
@@ -50,6 +51,17 @@
 //!   sequential pass left a hexagon landing at 0.6 with an upward 0.011 and a spin of −0.039)
 //!   and a flat rebound gets ε (sequentially: 0.052 for 0.058). The soft solve stays
 //!   sequential, as in Box2D v3.
+//! - The push-out leaves `linear_slop` (0.005) of overlap alone, as Box2D 2.x's position
+//!   correction does; Box2D v3 pushes every overlap out. Without the slop a resting contact
+//!   sits at an overlap of ≈ 10⁻⁴ (where the soft push-out balances the load), so a rocking
+//!   of that size lifts it into the speculative range (s > 0), where it is rigid and lets the
+//!   body fall the gap: measured, a pentagon resting in a V (500 pentagons, seed 4, the first
+//!   tap at Γ = 4 after four at Γ = 8, `Fx`) cycled with period 6 steps between a gap of
+//!   +0.0008 and an overlap of −0.0001 at |v| up to 0.015 for the whole 20 000-step cap, above
+//!   the rest tolerance of 0.01 (Box2D v3 would have put it to sleep: its sleep threshold is
+//!   0.05). With the slop the same tap rests after 758 steps and, kept awake, the pile's
+//!   largest |v| falls below 10⁻⁵ within 1200 steps. A resting contact now overlaps by about
+//!   the slop, as in the 2.x solver; `linear_slop = 0` gives Box2D v3's push-out.
 //! - Contacts with the box use the same frequency as contacts between particles. Box2D v3
 //!   stiffens contacts with static bodies to twice it ("static softness"), which its peer in
 //!   `peers/` never gets (its box is a kinematic body); measured here, twice the frequency let
@@ -133,12 +145,15 @@ pub struct SoftStep<S> {
     /// Of every contact (particle pairs and particle–box alike).
     pub softness: Softness<S>,
     pub contact_speed: S,
+    /// Overlap left alone by the push-out (`linear_slop`; see the module docs).
+    pub slop: S,
 }
 
 impl<S: Scalar> SoftStep<S> {
-    /// The sub-step constants for step `dt`. The frequency is capped at an eighth of the
-    /// sub-step rate (Box2D v3: "hertz values get reduced for large time steps").
-    pub fn new(p: &SoftStepParams<S>, dt: S) -> Self {
+    /// The sub-step constants for step `dt`, with `slop` of overlap left to rest (the scene's
+    /// `linear_slop`). The frequency is capped at an eighth of the sub-step rate (Box2D v3:
+    /// "hertz values get reduced for large time steps").
+    pub fn new(p: &SoftStepParams<S>, dt: S, slop: S) -> Self {
         let h = dt.divide(S::from_int(p.substeps.clamp(1, 64) as i32));
         let inv_h = h.recip();
         let hertz = p.contact_hertz.min(inv_h * S::from_ratio(1, 8));
@@ -148,6 +163,7 @@ impl<S: Scalar> SoftStep<S> {
             inv_h,
             softness: Softness::new(hertz, p.damping_ratio, h),
             contact_speed: p.contact_speed,
+            slop,
         }
     }
 }
@@ -456,7 +472,8 @@ impl<S: Scalar> Constraints<S> {
     /// ```text
     /// s  = n·(dp_b − dp_a + q_b r_b − q_a r_a) + base            current separation
     /// s > 0:          bias = s/h,                    mass scale 1,  impulse scale 0
-    /// soft solve:     bias = max(rate·s, −speed),    mass scale a₂a₃, impulse scale a₃
+    /// soft solve:     bias = max(rate·min(s + slop, 0), −speed),
+    ///                                                mass scale a₂a₃, impulse scale a₃
     /// relax:          bias = 0,                      mass scale 1,  impulse scale 0
     /// vn = n·(v_b − v_a) + ω_b (r_b × n) − ω_a (r_a × n)
     /// λ' = max(λ − m_n (scale·vn + bias) − impulse_scale·λ, 0); apply λ' − λ along n
@@ -484,6 +501,7 @@ impl<S: Scalar> Constraints<S> {
             Wide::splat(soft.impulse_scale),
         );
         let min_bias = Wide::splat(-k.contact_speed);
+        let slop = Wide::splat(k.slop);
         let inv_h = Wide::splat(k.inv_h);
         for g in &mut self.batches {
             let wall = g.wall;
@@ -515,7 +533,7 @@ impl<S: Scalar> Constraints<S> {
                     let s = separation(p);
                     // Both biases, then a select: whether a point is speculative is data.
                     let speculative_bias = s * inv_h;
-                    let soft_bias = (bias_rate * s).max(min_bias);
+                    let soft_bias = (bias_rate * (s + slop).min(zero)).max(min_bias);
                     let speculative = s.gt(zero);
                     let bias = Wide::select(speculative, speculative_bias, soft_bias);
                     let mass_scale = Wide::select(speculative, one, soft_mass);
@@ -880,10 +898,10 @@ mod tests {
     fn the_frequency_is_capped_at_an_eighth_of_the_substep_rate() {
         let p = SoftStepParams::<f64>::box2d_v3();
         let dt = 0.035_355_339_059_327_376;
-        let k = SoftStep::new(&p, dt);
+        let k = SoftStep::new(&p, dt, 0.005);
         let capped = Softness::new(0.125 * 4.0 / dt, 10.0, dt / 4.0);
         assert_eq!(k.softness, capped);
-        let k60 = SoftStep::new(&p, 1.0 / 60.0);
+        let k60 = SoftStep::new(&p, 1.0 / 60.0, 0.005);
         assert_eq!(k60.softness, Softness::new(30.0, 10.0, 1.0 / 240.0));
     }
 }

@@ -40,6 +40,12 @@ impl<S: Scalar> Wide<S> {
         self.zip(o, S::max)
     }
 
+    /// `Scalar::min` per lane.
+    #[inline(always)]
+    pub fn min(self, o: Self) -> Self {
+        self.zip(o, S::min)
+    }
+
     /// `Scalar::clamp` per lane.
     #[inline(always)]
     pub fn clamp(self, lo: Self, hi: Self) -> Self {
