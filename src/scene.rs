@@ -56,11 +56,38 @@ fn default_scalar() -> String {
 }
 
 /// A shape in a scene file: a number of sides, or the word "disk".
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum ShapeSpec {
     Sides(i64),
     Name(String),
+}
+
+/// An integer or a string; anything else (`5.0`, `true`, a table) is refused with what is
+/// allowed, not serde's "did not match any variant of untagged enum".
+impl<'de> Deserialize<'de> for ShapeSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = ShapeSpec;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                write!(
+                    f,
+                    "particles.shape: a whole number of sides {MIN_POLYGON_SIDES}..={MAX_POLYGON_SIDES} (written without a decimal point), or \"disk\""
+                )
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<ShapeSpec, E> {
+                Ok(ShapeSpec::Sides(v))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<ShapeSpec, E> {
+                Ok(ShapeSpec::Sides(i64::try_from(v).unwrap_or(i64::MAX)))
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<ShapeSpec, E> {
+                Ok(ShapeSpec::Name(v.to_string()))
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 impl ShapeSpec {
@@ -363,7 +390,7 @@ impl Scene {
         if self.scalar != "fixed" && self.scalar != "f64" {
             return Err(SceneError::key(
                 "scalar",
-                format!("{:?} is not a scalar", self.scalar),
+                format!("{} is not a scalar", clip(&self.scalar)),
                 "\"fixed\" or \"f64\"",
             ));
         }
@@ -381,7 +408,7 @@ impl Scene {
             ShapeSpec::Name(s) if !s.eq_ignore_ascii_case("disk") => {
                 return Err(SceneError::key(
                     "particles.shape",
-                    format!("{s:?} is not a shape"),
+                    format!("{} is not a shape", clip(s)),
                     &format!(
                         "a number of sides {MIN_POLYGON_SIDES}..={MAX_POLYGON_SIDES}, or \"disk\""
                     ),
@@ -409,7 +436,11 @@ impl Scene {
         if !(b.width.is_finite() && b.width > diameter && b.width <= 100_000.0) {
             return Err(SceneError::key(
                 "box.width",
-                format!("{} does not fit a particle {diameter} across", b.width),
+                format!(
+                    "{} does not fit a particle {} across",
+                    num(b.width),
+                    num(diameter)
+                ),
                 "wider than one particle (2·(radius + skin + wall_skin)), at most 100000",
             ));
         }
@@ -420,7 +451,7 @@ impl Scene {
         if self.gravity.y > -1e-3 {
             return Err(SceneError::key(
                 "gravity.y",
-                self.gravity.y,
+                num(self.gravity.y),
                 "-1000 ≤ y ≤ -0.001 (gravity must point down, towards the floor)",
             ));
         }
@@ -445,10 +476,11 @@ impl Scene {
         if !(s.dt.is_finite() && s.dt > 0.0 && s.dt <= 1.0) {
             return Err(SceneError::key(
                 "solver.dt",
-                s.dt,
+                num(s.dt),
                 "0 < dt ≤ 1 (the paper uses 0.0353553)",
             ));
         }
+        self.validate_step()?;
         int_in("solver.velocity_iterations", s.velocity_iterations, 1, 1000)?;
         int_in("solver.position_iterations", s.position_iterations, 0, 1000)?;
         finite_in("solver.linear_slop", s.linear_slop, 0.0, 10.0)?;
@@ -470,7 +502,7 @@ impl Scene {
         {
             return Err(SceneError::key(
                 "solver.max_translation",
-                s.max_translation,
+                num(s.max_translation),
                 "0 < value ≤ 100",
             ));
         }
@@ -480,14 +512,14 @@ impl Scene {
         {
             return Err(SceneError::key(
                 "solver.max_rotation",
-                s.max_rotation,
+                num(s.max_rotation),
                 "0 < value ≤ π",
             ));
         }
         if !SOLVER_KINDS.contains(&s.kind.as_str()) {
             return Err(SceneError::key(
                 "solver.kind",
-                format!("{:?}", s.kind),
+                clip(&s.kind),
                 "\"box2d_2x\" (the paper's solver) or \"soft_step\" (Box2D v3's)",
             ));
         }
@@ -520,7 +552,7 @@ impl Scene {
             if !(v.is_finite() && v > 0.0 && v <= 1000.0) {
                 return Err(SceneError::key(
                     "solver.contact_speed",
-                    v,
+                    num(v),
                     "0 < value ≤ 1000",
                 ));
             }
@@ -572,14 +604,14 @@ impl Scene {
                 if !(r.step.is_finite() && (1e-6..=1000.0).contains(&r.step)) {
                     return Err(SceneError::key(
                         "protocol.ramp.step",
-                        r.step,
+                        num(r.step),
                         "10⁻⁶ ≤ step ≤ 1000",
                     ));
                 }
                 if (r.from - r.to) / r.step > 1_000_000.0 {
                     return Err(SceneError::key(
                         "protocol.ramp.step",
-                        r.step,
+                        num(r.step),
                         "at most 10⁶ levels",
                     ));
                 }
@@ -605,6 +637,116 @@ impl Scene {
             })?;
         self.shape::<Fx>()
             .map_err(|e| SceneError::key("particles", e, "see the message"))?;
+        self.validate_ranges()
+    }
+
+    /// The checks derived from what the engine forms from the scene, so that a scene that
+    /// validates can run (`ARCHITECTURE.md`, "Reliability"):
+    ///
+    /// - **Mass and moment of inertia** `m = ρA`, `I = m·k²` in `[2⁻¹⁶, 2¹⁶]`: the world holds
+    ///   `1/m` and `1/I` in Q32.32 (resolution 2⁻³²), so each of the four keeps ≥ 16
+    ///   significant bits and none is 0 (a radius of 1/1024 at ρ = 1/π has I ≈ 10⁻¹³, which
+    ///   Q32.32 rounds to 0 and `1/I` divided by).
+    /// - **Time step**: the (sub-)step h = dt / substeps ≥ 2⁻²⁰ and the speed gravity adds in
+    ///   it, |g|·h ≥ 2⁻²⁰, so both have ≥ 12 significant bits (dt = 10⁻¹⁰ is 0 in Q32.32).
+    /// - **Placement** (`protocol/deposition.rs`): centres are drawn `e` = bounding radius +
+    ///   wall skin + radius/100 from the walls, so the box must be wider than 2e; the region
+    ///   starts `H = N·πe²/(0.3·(W − 2e))` high, and must start below the box's top.
+    fn validate_ranges(&self) -> Result<(), SceneError> {
+        const LO: f64 = 1.0 / 65536.0;
+        const HI: f64 = 65536.0;
+        let p = &self.particles;
+        let shape = self
+            .shape::<f64>()
+            .map_err(|e| SceneError::key("particles", e, "see the message"))?;
+        let (m, i) = (shape.mass(p.density), shape.inertia(p.density));
+        for (what, v) in [("mass", m), ("moment of inertia", i)] {
+            if !(LO..=HI).contains(&v) {
+                return Err(SceneError::key(
+                    "particles.radius",
+                    format!(
+                        "radius {} at density {} gives a particle {what} of {}",
+                        num(p.radius),
+                        num(p.density),
+                        num(v)
+                    ),
+                    "a radius and density whose mass and moment of inertia lie in 2⁻¹⁶ … 2¹⁶, \
+                     so Q32.32 holds them and their inverses to 16 bits (at the paper's density \
+                     1/π: radius from 0.075 (disks) or 0.111 (triangles) to 19)",
+                ));
+            }
+        }
+        let b = &self.container;
+        let e = shape.bounding_radius() + b.wall_skin + p.radius / 100.0;
+        if b.width <= 2.0 * e {
+            return Err(SceneError::key(
+                "box.width",
+                format!("{} does not fit a particle with its margins", num(b.width)),
+                &format!(
+                    "more than 2·(radius + skin + wall_skin + radius/100) = {}",
+                    num(2.0 * e)
+                ),
+            ));
+        }
+        // The placement computes N·πe² in Q32.32 (then divides): it must stay below 2³¹.
+        let column_area = p.count as f64 * core::f64::consts::PI * e * e;
+        if column_area >= 1_073_741_824.0 {
+            return Err(SceneError::key(
+                "particles.count",
+                format!(
+                    "{} particles of radius {} cover {} (N·π·e², e = radius + skin + wall_skin + radius/100)",
+                    p.count,
+                    num(p.radius),
+                    num(column_area)
+                ),
+                "N·π·e² < 2³⁰ ≈ 1.07e9, which the placement computes in Q32.32",
+            ));
+        }
+        let start = (column_area / (0.3 * (b.width - 2.0 * e))).max(2.0 * e);
+        if e + start >= b.height {
+            return Err(SceneError::key(
+                "box.height",
+                format!(
+                    "{} cannot hold the loose column {} particles are placed in ({:.1} high)",
+                    num(b.height),
+                    p.count,
+                    e + start
+                ),
+                "a box taller than the placement region (count · π e² / (0.3 · (width − 2e)), \
+                 e = radius + skin + wall_skin + radius/100), or fewer particles, or a wider box",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The time-step bounds of [`Scene::validate_ranges`], checked with `solver.dt` (before
+    /// the engine's own check, which sees dt already rounded to Q32.32).
+    fn validate_step(&self) -> Result<(), SceneError> {
+        let s = &self.solver;
+        let substeps = match s.solver_kind() {
+            SolverKind::SoftStep => s.substeps.unwrap_or(4).max(1) as f64,
+            SolverKind::Box2d2x => 1.0,
+        };
+        let h = s.dt / substeps;
+        let floor = 1.0 / 1_048_576.0;
+        if h < floor {
+            return Err(SceneError::key(
+                "solver.dt",
+                num(s.dt),
+                &format!(
+                    "dt / substeps ≥ 2⁻²⁰ ≈ 9.5e-7 (substeps = {substeps}), so Q32.32 holds the step to 12 bits"
+                ),
+            ));
+        }
+        let g = self.gravity.x.hypot(self.gravity.y);
+        if g * h < floor {
+            return Err(SceneError::key(
+                "solver.dt",
+                format!("{} with |gravity| {}", num(s.dt), num(g)),
+                "|gravity| · dt / substeps ≥ 2⁻²⁰ ≈ 9.5e-7, so the speed gravity adds each \
+                 (sub-)step has 12 significant bits in Q32.32",
+            ));
+        }
         Ok(())
     }
 
@@ -704,7 +846,31 @@ fn finite_in(key: &str, v: f64, lo: f64, hi: f64) -> Result<(), SceneError> {
     if v.is_finite() && v >= lo && v <= hi {
         Ok(())
     } else {
-        Err(SceneError::key(key, v, &format!("{lo} to {hi}")))
+        Err(SceneError::key(
+            key,
+            num(v),
+            &format!("{} to {}", num(lo), num(hi)),
+        ))
+    }
+}
+
+/// A number as a person reads it: `1e300` and `1e-10` in exponent form (never 301 digits or
+/// a rounded 0), everything else as Rust prints it.
+pub fn num(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-4..1e9).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
+/// A string value from a file as a message shows it: quoted, and cut after 40 characters.
+fn clip(s: &str) -> String {
+    if s.chars().count() <= 40 {
+        format!("{s:?}")
+    } else {
+        let head: String = s.chars().take(40).collect();
+        format!("{head:?}… ({} characters)", s.chars().count())
     }
 }
 
@@ -731,18 +897,30 @@ pub fn preset_text(name: &str) -> Result<&'static str, SceneError> {
 }
 
 /// Parser messages span several lines (position, the echoed source line, a caret, the
-/// message); keep the position and the message, on one line.
+/// message); keep the position, the source line (it names the key; cut after 60
+/// characters, so a huge value is not echoed back) and the message, on one line.
 fn one_line(s: &str) -> String {
-    let echo = |l: &str| {
-        l.starts_with('|')
-            || l.split_once('|')
-                .is_some_and(|(n, _)| n.trim().chars().all(|c| c.is_ascii_digit()))
-    };
-    s.lines()
-        .map(str::trim)
-        .filter(|l| !l.is_empty() && !echo(l))
-        .collect::<Vec<_>>()
-        .join(": ")
+    let mut parts: Vec<String> = Vec::new();
+    for l in s.lines().map(str::trim).filter(|l| !l.is_empty()) {
+        if l.starts_with('|') {
+            continue; // the caret line
+        }
+        match l.split_once('|') {
+            Some((n, src)) if !n.is_empty() && n.trim().chars().all(|c| c.is_ascii_digit()) => {
+                let src = src.trim();
+                let shown: String = src.chars().take(60).collect();
+                let cut = if src.chars().count() > 60 { "…" } else { "" };
+                parts.push(format!("in `{shown}{cut}`"));
+            }
+            _ => {
+                // serde echoes unknown keys and bad values whole: cut a part after 200 characters.
+                let shown: String = l.chars().take(200).collect();
+                let cut = if l.chars().count() > 200 { "…" } else { "" };
+                parts.push(format!("{shown}{cut}"));
+            }
+        }
+    }
+    parts.join(": ")
 }
 
 #[cfg(test)]

@@ -3,7 +3,7 @@
 
 use crate::config::WorldConfig;
 use crate::num::{Scalar, Vec2};
-use crate::protocol::deposition::random_placement;
+use crate::protocol::deposition::{PlacementError, random_placement_until};
 use crate::rng::Pcg32;
 use crate::shape::{Shape, ShapeError, ShapeKind};
 use crate::world::{BodyInit, StepError, World, WorldError};
@@ -22,7 +22,20 @@ pub fn loose_column<S: Scalar>(
     seed: u64,
 ) -> Result<World<S>, WorldError> {
     let mut rng = Pcg32::new(seed, 0);
-    let poses = random_placement(&shape, count, &config.container, &mut rng);
+    let poses =
+        random_placement_until(&shape, count, &config.container, &mut rng, None).map_err(|e| {
+            match e {
+                PlacementError::TooNarrow { needed } => WorldError::ShapeWiderThanBox {
+                    shape: 0,
+                    diameter: needed,
+                    width: config.container.width.to_f64(),
+                },
+                PlacementError::TooHigh { placed, height } => {
+                    WorldError::ColumnTooHigh { placed, height }
+                }
+                PlacementError::Interrupted => unreachable!("no stop flag"),
+            }
+        })?;
     let bodies: Vec<BodyInit<S>> = poses
         .into_iter()
         .map(|pose| BodyInit {

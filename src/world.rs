@@ -73,6 +73,11 @@ pub enum WorldError {
         x: f64,
         y: f64,
     },
+    /// The random placement's column grew above the box before every particle found a place.
+    ColumnTooHigh {
+        placed: usize,
+        height: f64,
+    },
 }
 
 impl fmt::Display for WorldError {
@@ -107,6 +112,10 @@ impl fmt::Display for WorldError {
                     "body {body} starts at ({x}, {y}), outside the box (allowed: inside the walls, above the floor)"
                 )
             }
+            WorldError::ColumnTooHigh { placed, height } => write!(
+                f,
+                "only {placed} particles found a place below the box's top (the loose column grew to {height:.1}); allowed: a taller or wider box, or fewer particles"
+            ),
         }
     }
 }

@@ -13,27 +13,67 @@ use crate::config::BoxSpec;
 use crate::num::{Rot, Scalar, Vec2};
 use crate::rng::Pcg32;
 use crate::shape::Shape;
+use std::sync::atomic::{AtomicBool, Ordering};
 
-/// Poses of `count` non-overlapping copies of `shape`, and the region height used.
+/// How far from the walls and floor a centre is drawn, and the least centre distance / 2:
+/// the bounding radius, the wall skin and a gap of 1 % of the radius.
+pub fn placement_margin<S: Scalar>(shape: &Shape<S>, spec: &BoxSpec<S>) -> S {
+    shape.bounding_radius() + spec.wall_skin + shape.radius() * S::from_ratio(1, 100)
+}
+
+/// Why a placement could not be made.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub enum PlacementError {
+    /// The box is not wider than one particle with its margins (`2e`).
+    TooNarrow { needed: f64 },
+    /// The region grew above the box before every particle found a place.
+    TooHigh { placed: usize, height: f64 },
+    /// Stopped by the caller's flag.
+    Interrupted,
+}
+
+/// Poses of `count` non-overlapping copies of `shape` (see the module docs).
 pub fn random_placement<S: Scalar>(
     shape: &Shape<S>,
     count: usize,
     spec: &BoxSpec<S>,
     rng: &mut Pcg32,
 ) -> Vec<Pose<S>> {
-    let gap = shape.radius() * S::from_ratio(1, 100);
-    let e = shape.bounding_radius() + spec.wall_skin + gap;
+    random_placement_until(shape, count, spec, rng, None).expect("placement in a box that fits it")
+}
+
+/// [`random_placement`], refusing a box that cannot hold the particles (too narrow for one, or
+/// the region grown above the box's height) instead of looping or dividing by zero, and
+/// polling `stop` every 1024 draws. The draws are those of [`random_placement`].
+pub fn random_placement_until<S: Scalar>(
+    shape: &Shape<S>,
+    count: usize,
+    spec: &BoxSpec<S>,
+    rng: &mut Pcg32,
+    stop: Option<&AtomicBool>,
+) -> Result<Vec<Pose<S>>, PlacementError> {
+    let e = placement_margin(shape, spec);
     let min_d2 = (e * S::TWO) * (e * S::TWO);
     let (x_lo, x_hi) = (e, spec.width - e);
     let usable = x_hi - x_lo;
+    if usable <= S::ZERO {
+        return Err(PlacementError::TooNarrow {
+            needed: (e * S::TWO).to_f64(),
+        });
+    }
     // H = count · π e² / (0.3 · usable)
     let area = S::PI * e * e * S::from_int(count.min(i32::MAX as usize) as i32);
     let mut height = area.divide(S::from_ratio(3, 10) * usable).max(e * S::TWO);
     let mut placed: Vec<Vec2<S>> = Vec::with_capacity(count);
     let mut poses = Vec::with_capacity(count);
+    let mut draws = 0u32;
     while placed.len() < count {
         let mut tries = 0;
         let p = loop {
+            draws = draws.wrapping_add(1);
+            if draws % 1024 == 0 && stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
+                return Err(PlacementError::Interrupted);
+            }
             let cand = Vec2::new(rng.uniform(x_lo, x_hi), rng.uniform(e, e + height));
             let clear = placed.iter().all(|q| {
                 let d = cand - *q;
@@ -46,10 +86,16 @@ pub fn random_placement<S: Scalar>(
             if tries == 1000 {
                 height = height + height * S::from_ratio(1, 10);
                 tries = 0;
+                if e + height >= spec.height {
+                    return Err(PlacementError::TooHigh {
+                        placed: placed.len(),
+                        height: (e + height).to_f64(),
+                    });
+                }
             }
         };
         placed.push(p);
         poses.push(Pose::new(p, Rot::from_turn_bits(rng.next_u64())));
     }
-    poses
+    Ok(poses)
 }

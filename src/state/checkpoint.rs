@@ -246,10 +246,23 @@ pub struct CheckpointData {
 pub enum CheckpointError {
     Io(std::io::Error),
     NotACheckpoint,
-    WrongVersion { found: u32 },
-    Truncated { expected: u64, found: u64 },
+    WrongVersion {
+        found: u32,
+    },
+    Truncated {
+        expected: u64,
+        found: u64,
+    },
+    /// The file ends inside the header (`found` bytes in all, `needed` for the header so far).
+    TruncatedHeader {
+        needed: u64,
+        found: u64,
+    },
     Corrupted,
-    WrongFingerprint { found: String, expected: String },
+    WrongFingerprint {
+        found: String,
+        expected: String,
+    },
     Decode(String),
     Inconsistent(String),
 }
@@ -271,6 +284,10 @@ impl fmt::Display for CheckpointError {
                     "checkpoint is truncated ({found} of {expected} payload bytes); it was not written completely"
                 )
             }
+            CheckpointError::TruncatedHeader { needed, found } => write!(
+                f,
+                "checkpoint is truncated: the file has {found} bytes and ends inside its header (which needs at least {needed}); it was not written completely"
+            ),
             CheckpointError::Corrupted => write!(f, "checkpoint is corrupted (checksum mismatch)"),
             CheckpointError::WrongFingerprint { found, expected } => write!(
                 f,
@@ -311,10 +328,12 @@ pub fn encode(data: &CheckpointData, fingerprint: &str) -> Vec<u8> {
 pub fn decode(bytes: &[u8], expected_fingerprint: &str) -> Result<CheckpointData, CheckpointError> {
     let mut at = 0usize;
     let mut take = |n: usize| -> Result<&[u8], CheckpointError> {
-        let s = bytes.get(at..at + n).ok_or(CheckpointError::Truncated {
-            expected: (at + n) as u64,
-            found: bytes.len() as u64,
-        })?;
+        let s = bytes
+            .get(at..at + n)
+            .ok_or(CheckpointError::TruncatedHeader {
+                needed: (at + n) as u64,
+                found: bytes.len() as u64,
+            })?;
         at += n;
         Ok(s)
     };
