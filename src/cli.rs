@@ -17,6 +17,22 @@ pub const EXIT_USAGE: i32 = 2;
 pub const EXIT_INTERRUPTED: i32 = 3;
 pub const EXIT_WALL_LIMIT: i32 = 4;
 
+/// One line of output on stdout (the `say!` macro). A stdout that cannot be written (a full
+/// device, a closed pipe) ends polytap with one line on stderr and exit 1 rather than
+/// `println!`'s panic; everything the command computed is already in its files.
+pub fn say_line(args: std::fmt::Arguments<'_>) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    let r = out
+        .write_fmt(args)
+        .and_then(|()| out.write_all(b"\n"))
+        .and_then(|()| out.flush());
+    if let Err(e) = r {
+        eprintln!("error: cannot write to standard output: {e}");
+        std::process::exit(EXIT_FAILED);
+    }
+}
+
 #[derive(Parser, Debug)]
 #[command(
     name = "polytap",
@@ -260,15 +276,20 @@ struct RunArgs {
     max_wall: Option<String>,
 }
 
-/// Worker threads from `--jobs`: 1 to 256, or one per core when not given.
+/// Worker threads for `--jobs`: at most the machine's parallelism (more only queue for the
+/// same cores: 2 000 workers ran 13× slower than 1 on 2 cores), with a note when capped.
 fn workers(jobs: Option<usize>) -> Result<usize, String> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     match jobs {
-        Some(0) => Err("--jobs 0: at least one worker (allowed: 1 to 256)".into()),
-        Some(j) if j > 256 => Err(format!(
-            "--jobs {j}: at most 256 workers (allowed: 1 to 256)"
+        Some(0) => Err(format!(
+            "--jobs 0: at least one worker (allowed: 1 to {cores}, this machine's cores)"
         )),
+        Some(j) if j > cores => {
+            eprintln!("note: --jobs {j}: this machine runs {cores} threads at once; using {cores}");
+            Ok(cores)
+        }
         Some(j) => Ok(j),
-        None => Ok(std::thread::available_parallelism().map_or(1, |n| n.get())),
+        None => Ok(cores),
     }
 }
 
@@ -344,7 +365,7 @@ pub fn main() -> i32 {
             let out = out.unwrap_or_else(|| from.clone());
             match crate::reproduce::write_reports(&from, &out, "polytap figures: summary") {
                 Ok(files) => {
-                    println!(
+                    say!(
                         "wrote {} figure files into {} and the summary into {}",
                         files.len(),
                         out.join("figures").display(),
@@ -378,7 +399,7 @@ pub fn main() -> i32 {
         },
         Command::Render { source, out } => match crate::report::pile::render(&source, &out) {
             Ok(()) => {
-                println!("wrote {}", out.display());
+                say!("wrote {}", out.display());
                 EXIT_OK
             }
             Err(RunError::Input(m)) => fail(EXIT_USAGE, m),
@@ -405,7 +426,7 @@ fn tradeoff_command(a: TradeoffArgs) -> i32 {
     if a.replot {
         return match replot(&a.out) {
             Ok(n) => {
-                println!("redrew {n} cells in {}", a.out.display());
+                say!("redrew {n} cells in {}", a.out.display());
                 EXIT_OK
             }
             Err(RunError::Input(m)) => fail(EXIT_USAGE, m),
@@ -448,13 +469,22 @@ fn tradeoff_command(a: TradeoffArgs) -> i32 {
     if let Err(e) = d.validate() {
         return fail(EXIT_USAGE, format!("tradeoff: {e}"));
     }
+    let stop = install_stop_handler();
     let progress = Progress {
         quiet: a.quiet,
         label: "tradeoff",
+        stop: Some(&stop),
     };
     match run(&d, &a.out, jobs, &progress) {
-        Ok(t) => {
-            println!(
+        Ok(None) => {
+            eprintln!(
+                "interrupted; the finished units are kept in {}: run the same command again to go on",
+                a.out.display()
+            );
+            EXIT_INTERRUPTED
+        }
+        Ok(Some(t)) => {
+            say!(
                 "{} cells; table in {}",
                 t.cells.len(),
                 a.out.join("tradeoff.md").display()
@@ -523,11 +553,11 @@ fn slurm_command(a: SlurmArgs) -> i32 {
         Err(e) => return fail(EXIT_USAGE, e),
     };
     let sl = a.out.join("slurm");
-    println!("wrote a {n}-task array in {}", sl.display());
+    say!("wrote a {n}-task array in {}", sl.display());
     if a.submit {
         match submit(&a.out, None) {
             Ok((array, collect)) => {
-                println!(
+                say!(
                     "submitted array job {array} ({n} tasks) and collect job {collect} (afterok:{array})"
                 );
                 EXIT_OK
@@ -535,16 +565,16 @@ fn slurm_command(a: SlurmArgs) -> i32 {
             Err(e) => fail(EXIT_FAILED, e),
         }
     } else {
-        println!("submit with:");
-        println!(
+        say!("submit with:");
+        say!(
             "  jid=$(sbatch --parsable {})",
             sl.join("sweep.sbatch").display()
         );
-        println!(
+        say!(
             "  sbatch --dependency=afterok:$jid {}",
             sl.join("collect.sbatch").display()
         );
-        println!(
+        say!(
             "or rerun with --submit; check progress with: polytap collect {}",
             a.out.display()
         );
@@ -588,7 +618,7 @@ fn reproduce_command(a: ReproduceArgs) -> i32 {
         &opts,
     ) {
         Ok(ReproduceEnd::Done { figures }) => {
-            println!(
+            say!(
                 "done in {:.0} s: {} figure files in {}, summary in {}",
                 started.elapsed().as_secs_f64(),
                 figures.len(),
@@ -599,7 +629,7 @@ fn reproduce_command(a: ReproduceArgs) -> i32 {
         }
         Ok(ReproduceEnd::Interrupted) => {
             eprintln!(
-                "interrupted; every run has a checkpoint — run the same command again to continue"
+                "interrupted; what each run finished is kept (a run stopped before its first tap starts again) — run the same command again to continue"
             );
             EXIT_INTERRUPTED
         }
@@ -650,9 +680,9 @@ fn estimate_command(
         !a.quiet,
     ) {
         Ok(costs) => {
-            print!(
+            say!(
                 "{}",
-                table(&costs, &solvers, a.estimate_points, a.estimate_taps)
+                table(&costs, &solvers, a.estimate_points, a.estimate_taps).trim_end_matches('\n')
             );
             EXIT_OK
         }
@@ -673,16 +703,16 @@ fn golden_command(a: GoldenArgs) -> i32 {
         let work = scratch.join(name);
         match golden::check_one(name, path, &work, a.bless) {
             Ok(GoldenOutcome::Checked(c)) => {
-                println!("{c}");
+                say!("{c}");
                 if !c.matches() {
                     failed += 1;
                 }
             }
             Ok(GoldenOutcome::Blessed { name, moved, new }) => {
                 if new {
-                    println!("golden {name}: created");
+                    say!("golden {name}: created");
                 } else {
-                    println!("{}", golden::moved_table(&name, &moved));
+                    say!("{}", golden::moved_table(&name, &moved));
                 }
             }
             Err(e) => {
@@ -709,7 +739,7 @@ fn scene_command(cmd: SceneCommand) -> i32 {
     match cmd {
         SceneCommand::Show { preset } => match preset_text(&preset) {
             Ok(text) => {
-                print!("{text}");
+                say!("{}", text.trim_end_matches('\n'));
                 EXIT_OK
             }
             Err(e) => fail(EXIT_USAGE, e),
@@ -717,7 +747,7 @@ fn scene_command(cmd: SceneCommand) -> i32 {
         SceneCommand::Validate { file } => match load_scene_file(&file) {
             Ok(s) => {
                 let schedule = s.schedule();
-                println!(
+                say!(
                     "{}: ok — {} × {} in a {} × {} box, {} levels × {} taps = {} taps, scalar {}",
                     file.display(),
                     s.particles.count,
@@ -844,7 +874,20 @@ fn run_command(a: RunArgs) -> i32 {
 
 #[cfg(test)]
 mod tests {
-    use super::parse_duration;
+    use super::{parse_duration, workers};
+
+    #[test]
+    fn jobs_are_capped_at_the_machines_parallelism() {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        assert_eq!(workers(None), Ok(cores));
+        assert_eq!(workers(Some(1)), Ok(1));
+        assert_eq!(workers(Some(100_000)), Ok(cores));
+        assert!(
+            workers(Some(0))
+                .unwrap_err()
+                .contains("at least one worker")
+        );
+    }
 
     #[test]
     fn durations_parse_and_absurd_ones_are_refused_not_wrapped() {

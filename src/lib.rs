@@ -3,6 +3,12 @@
 //! polygons" — and for regenerating that paper's figures exactly.
 #![deny(clippy::float_arithmetic)]
 
+/// `println!` for polytap's own output: a closed or full stdout ends the process with one line
+/// on stderr and exit 1 (`cli::say_line`), never a panic.
+macro_rules! say {
+    ($($t:tt)*) => { $crate::cli::say_line(format_args!($($t)*)) };
+}
+
 pub mod broadphase;
 pub mod cli;
 pub mod closed_form;

@@ -22,7 +22,7 @@
 
 use crate::measure::{self, Stats};
 use crate::num::{Fx, Scalar, ScalarKind};
-use crate::protocol::deposition::random_placement;
+use crate::protocol::deposition::{PlacementError, random_placement_until};
 use crate::protocol::schedule::{Branch, Schedule, format_gamma};
 use crate::rng::Pcg32;
 use crate::scene::Scene;
@@ -45,12 +45,17 @@ pub const LEVELS_FILE: &str = "levels.csv";
 pub const RUN_FILE: &str = "run.json";
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 /// Files polytap writes into a run directory (all that `--force` removes).
-pub const RUN_FILES: [&str; 6] = [
+pub const RUN_FILES: [&str; 10] = [
     SCENE_FILE,
     TAPS_FILE,
     LEVELS_FILE,
     RUN_FILE,
     CHECKPOINT_FILE,
+    // What `write_atomic` leaves if killed mid-write.
+    "scene.tmp",
+    "taps.tmp",
+    "levels.tmp",
+    "run.tmp",
     "checkpoint.tmp",
 ];
 
@@ -130,23 +135,96 @@ pub fn fingerprint(scene: &Scene) -> String {
     )
 }
 
-/// Start a new run of `scene` in `dir`.
+/// Start a new run of `scene` in `dir`. The particles are placed before anything is written,
+/// so a scene whose box cannot hold them leaves no file behind.
 pub fn start(scene: &Scene, dir: &Path, opts: &RunOptions) -> Result<RunEnd, RunError> {
     scene
         .validate()
         .map_err(|e| RunError::Input(e.to_string()))?;
-    prepare_directory(dir, opts.force)?;
-    write_atomic(&dir.join(SCENE_FILE), scene.to_toml().as_bytes())
-        .map_err(|e| io_failed("cannot write", &dir.join(SCENE_FILE), e))?;
-    write_atomic(&dir.join(TAPS_FILE), format!("{TAPS_HEADER}\n").as_bytes())
-        .map_err(|e| io_failed("cannot write", &dir.join(TAPS_FILE), e))?;
-    dispatch(scene, dir, None, opts)
+    // The directory's refusals first (read-only), so they do not wait for the placement;
+    // `begin` checks again under the lock.
+    if dir.exists() && !dir.is_dir() {
+        return Err(RunError::Input(format!(
+            "{} exists and is not a directory; choose another --out",
+            dir.display()
+        )));
+    }
+    if dir.is_dir() {
+        RunLock::check(dir)?;
+        if !opts.force {
+            refuse_existing_run(dir)?;
+        }
+    }
+    dispatch(scene, dir, None, opts, None)
+}
+
+/// Create (or, with `force`, clear) the run directory, lock it, and write the resolved scene
+/// and the taps.csv header. Problems with the directory are the user's (`--out`): input errors.
+fn begin(dir: &Path, scene: &Scene, force: bool) -> Result<RunLock, RunError> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(RunError::Input(format!(
+            "{} exists and is not a directory; choose another --out",
+            dir.display()
+        )));
+    }
+    let created = !dir.exists();
+    if created {
+        std::fs::create_dir_all(dir).map_err(|e| {
+            RunError::Input(format!(
+                "cannot create the run directory {}: {e}; choose another --out",
+                dir.display()
+            ))
+        })?;
+    }
+    let undo = |lock: RunLock| {
+        // Leave nothing of a start that failed: the files written so far, the lock, and the
+        // directory if this run created it.
+        for f in [SCENE_FILE, "scene.tmp", TAPS_FILE, "taps.tmp"] {
+            let _ = std::fs::remove_file(dir.join(f));
+        }
+        drop(lock);
+        if created {
+            let _ = std::fs::remove_dir(dir);
+        }
+    };
+    let lock = match RunLock::acquire(dir) {
+        Ok(l) => l,
+        Err(e) => {
+            if created {
+                let _ = std::fs::remove_dir(dir);
+            }
+            return Err(e);
+        }
+    };
+    if let Err(e) = prepare_directory(dir, force) {
+        drop(lock);
+        return Err(e);
+    }
+    for (file, text) in [
+        (SCENE_FILE, scene.to_toml()),
+        (TAPS_FILE, format!("{TAPS_HEADER}\n")),
+    ] {
+        if let Err(e) = write_atomic(&dir.join(file), text.as_bytes()) {
+            undo(lock);
+            let msg = format!("cannot write {}: {e}", dir.join(file).display());
+            // A directory the user cannot write to is theirs to fix; a full or failing disk
+            // is the environment's.
+            return Err(match e.kind() {
+                std::io::ErrorKind::PermissionDenied | std::io::ErrorKind::ReadOnlyFilesystem => {
+                    RunError::Input(format!("{msg}; choose another --out"))
+                }
+                _ => RunError::Failed(msg),
+            });
+        }
+    }
+    Ok(lock)
 }
 
 /// Continue the run in `dir` from its last checkpoint (or from the start, if it stopped before
 /// the first one).
 pub fn resume(dir: &Path, opts: &RunOptions) -> Result<RunEnd, RunError> {
     let scene = read_scene(dir)?;
+    let lock = RunLock::acquire(dir)?;
     let ckpt_path = dir.join(CHECKPOINT_FILE);
     let ckpt = match std::fs::read(&ckpt_path) {
         Ok(bytes) => {
@@ -161,12 +239,163 @@ pub fn resume(dir: &Path, opts: &RunOptions) -> Result<RunEnd, RunError> {
             }
             Some(data)
         }
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
-        Err(e) => return Err(io_failed("cannot read", &ckpt_path, e)),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            // Without a checkpoint only a run that never finished a tap can go on (from the
+            // start); rows in taps.csv mean the checkpoint was lost, and starting over would
+            // silently throw them away.
+            let rows = read_tap_rows(&dir.join(TAPS_FILE))?.len();
+            if rows > 0 {
+                return Err(RunError::Input(format!(
+                    "{} is missing but {} has {rows} rows: the run cannot continue from tap {rows}; \
+                     restore the checkpoint, or start again with --force (which discards the rows)",
+                    ckpt_path.display(),
+                    dir.join(TAPS_FILE).display()
+                )));
+            }
+            None
+        }
+        Err(e) => {
+            return Err(RunError::Input(format!(
+                "cannot read the checkpoint {}: {e}",
+                ckpt_path.display()
+            )));
+        }
     };
     let taps_done = ckpt.as_ref().map_or(0, |c| c.taps_done);
     truncate_taps(dir, taps_done)?;
-    dispatch(&scene, dir, ckpt, opts)
+    dispatch(&scene, dir, ckpt, opts, Some(lock))
+}
+
+pub const LOCK_FILE: &str = "run.lock";
+
+/// The run directory's lock: `run.lock`, created exclusively, holding the owner's pid and
+/// host, removed when the run ends (also by an error or Ctrl-C). A lock of this host whose
+/// pid is no longer running (the run was killed) is stale: it is replaced, with a note. A
+/// lock from another host (a shared file system) cannot be checked and is respected.
+pub struct RunLock {
+    path: PathBuf,
+}
+
+/// Who holds a lock, as its file says.
+enum Holder {
+    Running(String),
+    Stale(String),
+}
+
+impl RunLock {
+    fn holder(path: &Path) -> Option<Holder> {
+        let text = std::fs::read_to_string(path).ok()?;
+        let mut it = text.split_whitespace();
+        let pid = it.next().and_then(|p| p.parse::<u32>().ok());
+        let host = it.next().unwrap_or("").to_string();
+        let who = |p: &dyn fmt::Display| {
+            if host.is_empty() {
+                format!("pid {p}")
+            } else {
+                format!("pid {p} on {host}")
+            }
+        };
+        Some(match pid {
+            Some(p) if !host.is_empty() && host != hostname() => Holder::Running(who(&p)),
+            Some(p) if pid_running(p) => Holder::Running(who(&p)),
+            Some(p) => Holder::Stale(who(&p)),
+            None => Holder::Stale("no pid in it".into()),
+        })
+    }
+
+    fn in_use(dir: &Path, path: &Path, who: &str) -> RunError {
+        RunError::Input(format!(
+            "{} is in use by another polytap run ({who}); wait for it to end or stop it (if no run uses the directory, remove {})",
+            dir.display(),
+            path.display()
+        ))
+    }
+
+    /// Refuse a directory another run holds (read-only; `acquire` decides under the lock).
+    pub fn check(dir: &Path) -> Result<(), RunError> {
+        let path = dir.join(LOCK_FILE);
+        match Self::holder(&path) {
+            Some(Holder::Running(who)) => Err(Self::in_use(dir, &path, &who)),
+            _ => Ok(()),
+        }
+    }
+
+    pub fn acquire(dir: &Path) -> Result<RunLock, RunError> {
+        let path = dir.join(LOCK_FILE);
+        for _ in 0..2 {
+            match OpenOptions::new().write(true).create_new(true).open(&path) {
+                Ok(mut f) => {
+                    let me = format!("{} {}\n", std::process::id(), hostname());
+                    if let Err(e) = f.write_all(me.as_bytes()).and_then(|()| f.sync_all()) {
+                        let _ = std::fs::remove_file(&path);
+                        return Err(RunError::Input(format!(
+                            "cannot write the lock {}: {e}",
+                            path.display()
+                        )));
+                    }
+                    return Ok(RunLock { path });
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    match Self::holder(&path) {
+                        Some(Holder::Running(who)) => return Err(Self::in_use(dir, &path, &who)),
+                        Some(Holder::Stale(who)) => {
+                            eprintln!(
+                                "note: {} was left by a run that is no longer running ({who}); taking it over",
+                                path.display()
+                            );
+                            let _ = std::fs::remove_file(&path);
+                        }
+                        None => {} // removed meanwhile: try again
+                    }
+                }
+                Err(e) => {
+                    return Err(RunError::Input(format!(
+                        "cannot lock the run directory ({}): {e}",
+                        path.display()
+                    )));
+                }
+            }
+        }
+        Err(RunError::Input(format!(
+            "cannot lock the run directory: {} keeps reappearing (another run is starting in it)",
+            path.display()
+        )))
+    }
+}
+
+impl Drop for RunLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+/// This machine's host name (empty if it cannot be read).
+fn hostname() -> String {
+    let mut buf = [0u8; 256];
+    // SAFETY: the buffer is valid for its length; gethostname writes at most that many bytes.
+    let r = unsafe { libc::gethostname(buf.as_mut_ptr().cast(), buf.len()) };
+    if r != 0 {
+        return String::new();
+    }
+    let end = buf.iter().position(|&b| b == 0).unwrap_or(buf.len());
+    String::from_utf8_lossy(&buf[..end])
+        .split_whitespace()
+        .next()
+        .unwrap_or("")
+        .to_string()
+}
+
+/// Whether process `pid` exists (signal 0 probes without sending anything).
+fn pid_running(pid: u32) -> bool {
+    let Ok(p) = libc::pid_t::try_from(pid) else {
+        return false;
+    };
+    if p <= 0 {
+        return false;
+    }
+    // SAFETY: kill with signal 0 only checks that the process exists and may be signalled.
+    let r = unsafe { libc::kill(p, 0) };
+    r == 0 || std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM)
 }
 
 /// Where a run directory stands, from its `run.json` and `taps.csv`.
@@ -235,15 +464,20 @@ pub fn read_scene(dir: &Path) -> Result<Scene, RunError> {
     Scene::from_toml(&text).map_err(|e| RunError::Input(format!("{}: {e}", path.display())))
 }
 
+/// Drive the run (`lock`: the directory's lock when resuming; a new run takes it once its
+/// particles are placed). A failure during the run is recorded in run.json (`failed`, with the
+/// reason, while the lock is held), so the directory never claims to be running after an
+/// error.
 fn dispatch(
     scene: &Scene,
     dir: &Path,
     ckpt: Option<CheckpointData>,
     opts: &RunOptions,
+    lock: Option<RunLock>,
 ) -> Result<RunEnd, RunError> {
     match scene.scalar_kind() {
-        ScalarKind::Fixed => drive::<Fx>(scene, dir, ckpt, opts),
-        ScalarKind::F64 => drive::<f64>(scene, dir, ckpt, opts),
+        ScalarKind::Fixed => drive::<Fx>(scene, dir, ckpt, opts, lock),
+        ScalarKind::F64 => drive::<f64>(scene, dir, ckpt, opts, lock),
     }
 }
 
@@ -255,27 +489,41 @@ fn prepare_directory(dir: &Path, force: bool) -> Result<(), RunError> {
                 dir.display()
             )));
         }
+        if !force {
+            refuse_existing_run(dir)?;
+        }
         let ours: Vec<PathBuf> = RUN_FILES
             .iter()
             .map(|f| dir.join(f))
             .filter(|p| p.exists())
             .collect();
         if !ours.is_empty() {
-            if !force {
-                return Err(RunError::Input(format!(
-                    "{} already holds a run (found {}); use --resume to continue it, or --force to replace it",
-                    dir.display(),
-                    ours[0].file_name().unwrap().to_string_lossy()
-                )));
-            }
             for p in ours {
-                std::fs::remove_file(&p).map_err(|e| io_failed("cannot remove", &p, e))?;
+                std::fs::remove_file(&p).map_err(|e| {
+                    RunError::Input(format!("--force cannot remove {}: {e}", p.display()))
+                })?;
             }
         }
     } else {
-        std::fs::create_dir_all(dir).map_err(|e| io_failed("cannot create", dir, e))?;
+        std::fs::create_dir_all(dir).map_err(|e| {
+            RunError::Input(format!(
+                "cannot create the run directory {}: {e}; choose another --out",
+                dir.display()
+            ))
+        })?;
     }
     Ok(())
+}
+
+/// Refuse a directory that holds polytap's files (without `--force`).
+fn refuse_existing_run(dir: &Path) -> Result<(), RunError> {
+    match RUN_FILES.iter().find(|f| dir.join(f).exists()) {
+        Some(f) => Err(RunError::Input(format!(
+            "{} already holds a run (found {f}); use --resume to continue it, or --force to replace it",
+            dir.display()
+        ))),
+        None => Ok(()),
+    }
 }
 
 /// Keep the header and the rows of taps `1..=taps_done` (the rest is redone bit-exactly).
@@ -490,17 +738,42 @@ impl Progress {
 /// The world a scene starts from — particles placed at random (seeded), not yet settled — and
 /// the RNG after placement. A checkpoint's snapshot restores onto this.
 pub fn build_world<S: Scalar>(scene: &Scene) -> Result<(World<S>, Pcg32), RunError> {
+    build_world_until(scene, None)?.ok_or_else(|| RunError::Failed("interrupted".into()))
+}
+
+/// [`build_world`], polling `stop` while placing; `None` if it was set. A box that cannot
+/// hold the particles is an input error.
+pub fn build_world_until<S: Scalar>(
+    scene: &Scene,
+    stop: Option<&AtomicBool>,
+) -> Result<Option<(World<S>, Pcg32)>, RunError> {
     let shape = scene
         .shape::<S>()
         .map_err(|e| RunError::Input(e.to_string()))?;
     let config = scene.world_config::<S>();
     let mut rng = Pcg32::new(scene.preparation.seed, 0);
-    let poses = random_placement(
+    let poses = match random_placement_until(
         &shape,
         scene.particles.count as usize,
         &config.container,
         &mut rng,
-    );
+        stop,
+    ) {
+        Ok(p) => p,
+        Err(PlacementError::Interrupted) => return Ok(None),
+        Err(PlacementError::TooNarrow { needed }) => {
+            return Err(RunError::Input(format!(
+                "box.width: {} is too narrow to place particles (allowed: more than {needed})",
+                scene.container.width
+            )));
+        }
+        Err(PlacementError::TooHigh { placed, height }) => {
+            return Err(RunError::Input(format!(
+                "box.height: only {placed} of {} particles found a place below {} (the loose column grew to {height:.1}); allowed: a taller or wider box, or fewer particles",
+                scene.particles.count, scene.container.height
+            )));
+        }
+    };
     let bodies: Vec<BodyInit<S>> = poses
         .into_iter()
         .map(|pose| BodyInit {
@@ -512,7 +785,7 @@ pub fn build_world<S: Scalar>(scene: &Scene) -> Result<(World<S>, Pcg32), RunErr
         .collect();
     let world =
         World::new(config, vec![shape], &bodies).map_err(|e| RunError::Input(e.to_string()))?;
-    Ok((world, rng))
+    Ok(Some((world, rng)))
 }
 
 #[allow(clippy::too_many_lines)]
@@ -521,28 +794,90 @@ fn drive<S: Scalar>(
     dir: &Path,
     ckpt: Option<CheckpointData>,
     opts: &RunOptions,
+    lock: Option<RunLock>,
 ) -> Result<RunEnd, RunError> {
     let started = Instant::now();
     let fp = fingerprint(scene);
+    let total = scene.schedule().total_taps();
+    let Some((mut world, mut rng)) = build_world_until::<S>(scene, Some(&opts.stop))? else {
+        if !opts.quiet {
+            eprintln!(
+                "{}interrupted while placing the particles; {}",
+                opts.label
+                    .as_deref()
+                    .map(|l| format!("{l}: "))
+                    .unwrap_or_default(),
+                if lock.is_some() {
+                    format!(
+                        "nothing was lost; continue with: polytap run --resume {}",
+                        dir.display()
+                    )
+                } else {
+                    "nothing was written".to_string()
+                }
+            );
+        }
+        return Ok(RunEnd::Interrupted);
+    };
+    // A new run takes its directory now that the particles are placed; held to the end.
+    let _lock = match lock {
+        Some(l) => l,
+        None => begin(dir, scene, opts.force)?,
+    };
+    let mut info = RunInfoState::default();
+    let r = drive_locked(
+        scene, dir, ckpt, opts, &mut world, &mut rng, &mut info, started,
+    );
+    if let Err(RunError::Failed(m)) = &r {
+        // Still holding the lock: run.json says why the run stopped (best effort; the error
+        // is reported either way).
+        let _ = write_run_json(
+            dir,
+            scene,
+            &fp,
+            "failed",
+            Some(m.clone()),
+            info.taps_done,
+            total,
+            &info,
+            started,
+        );
+    }
+    r
+}
+
+/// The run proper, with the directory locked and the world built: preparation (or the
+/// checkpoint), then the taps. `info` holds the counts so far (for run.json on failure).
+#[allow(clippy::too_many_lines, clippy::too_many_arguments)]
+fn drive_locked<S: Scalar>(
+    scene: &Scene,
+    dir: &Path,
+    ckpt: Option<CheckpointData>,
+    opts: &RunOptions,
+    world: &mut World<S>,
+    rng: &mut Pcg32,
+    info: &mut RunInfoState,
+    started: Instant,
+) -> Result<RunEnd, RunError> {
+    let fp = fingerprint(scene);
     let schedule = scene.schedule();
     let total = schedule.total_taps();
-    let (mut world, mut rng) = build_world::<S>(scene)?;
-
-    let mut info = RunInfoState::default();
     let mut progress = Progress::new(opts, total, ckpt.as_ref().map_or(0, |c| c.taps_done));
     let mut taps_done;
     match ckpt {
         Some(c) => {
-            c.world.restore(&mut world).map_err(|e| {
+            c.world.restore(world).map_err(|e| {
                 RunError::Input(format!("{}: {e}", dir.join(CHECKPOINT_FILE).display()))
             })?;
-            rng = Pcg32::from_parts(c.rng_state, c.rng_inc);
+            *rng = Pcg32::from_parts(c.rng_state, c.rng_inc);
             taps_done = c.taps_done;
+            info.taps_done = taps_done;
             info.prep_steps = c.preparation_steps;
             info.prep_settled = c.preparation_settled;
         }
         None => {
             progress.message("preparing: random placement, settling");
+            write_run_json(dir, scene, &fp, "preparing", None, 0, total, info, started)?;
             let cap = scene.preparation.settle_step_cap as u64;
             let mut steps = 0u64;
             while !world.is_at_rest() && steps < cap {
@@ -550,6 +885,27 @@ fn drive<S: Scalar>(
                     .step()
                     .map_err(|e| RunError::Failed(format!("preparation: {e}")))?;
                 steps += 1;
+                if opts.stop.load(Ordering::Relaxed) {
+                    // Nothing to keep: the preparation is redone (bit-exactly) on resume.
+                    info.steps += steps;
+                    write_run_json(
+                        dir,
+                        scene,
+                        &fp,
+                        "interrupted",
+                        None,
+                        0,
+                        total,
+                        info,
+                        started,
+                    )?;
+                    progress.finish();
+                    progress.message(&format!(
+                        "interrupted while settling the deposit (step {steps}); continue with: polytap run --resume {} (settling starts again)",
+                        dir.display()
+                    ));
+                    return Ok(RunEnd::Interrupted);
+                }
             }
             info.prep_steps = steps;
             info.prep_settled = world.is_at_rest();
@@ -565,9 +921,9 @@ fn drive<S: Scalar>(
                 scene,
                 &fp,
                 0,
-                &info,
-                &rng,
-                &WorldSnapshot::capture(&world),
+                info,
+                rng,
+                &WorldSnapshot::capture(world),
             )?;
         }
     }
@@ -582,7 +938,7 @@ fn drive<S: Scalar>(
         info.unsettled += u64::from(!r.settled);
     }
     write_run_json(
-        dir, scene, &fp, "running", None, taps_done, total, &info, started,
+        dir, scene, &fp, "running", None, taps_done, total, info, started,
     )?;
 
     let taps_path = dir.join(TAPS_FILE);
@@ -595,7 +951,7 @@ fn drive<S: Scalar>(
     let session_start = taps_done;
     let mut end = RunEnd::Finished;
     let mut last_checkpoint = taps_done;
-    let mut boundary = WorldSnapshot::capture(&world);
+    let mut boundary = WorldSnapshot::capture(world);
     while taps_done < total {
         // Stop before starting a tap that might not finish within the wall-time limit.
         if let Some(limit) = opts.max_wall {
@@ -618,7 +974,7 @@ fn drive<S: Scalar>(
         let (li, within) = schedule.locate(tap);
         let level = schedule.levels[li];
         let outcome = match crate::protocol::tap::tap(
-            &mut world,
+            world,
             S::from_f64(level.gamma.to_f64()),
             cap,
             Some(&opts.stop),
@@ -634,7 +990,7 @@ fn drive<S: Scalar>(
                     Some(msg.clone()),
                     taps_done,
                     total,
-                    &info,
+                    info,
                     started,
                 );
                 progress.finish();
@@ -646,14 +1002,14 @@ fn drive<S: Scalar>(
         if outcome.interrupted {
             // Back to the last tap boundary; the tap in flight is redone on resume.
             boundary
-                .restore(&mut world)
+                .restore(world)
                 .map_err(|e| RunError::Failed(e.to_string()))?;
             end = RunEnd::Interrupted;
             break;
         }
         let settled = outcome.settled;
-        let pf = measure::packing_fraction(&world);
-        let hash = tap_hash(&world, tap, &rng);
+        let pf = measure::packing_fraction(world);
+        let hash = tap_hash(world, tap, rng);
         let (phi_s, phi) = printed(pf.phi, 10);
         let (area_s, phi_area) = printed(pf.phi_area, 10);
         let (height_s, _) = printed(pf.height, 6);
@@ -666,6 +1022,7 @@ fn drive<S: Scalar>(
             .write_all(line.as_bytes())
             .map_err(|e| io_failed("cannot append to", &taps_path, e))?;
         taps_done = tap;
+        info.taps_done = taps_done;
         info.unsettled += u64::from(!settled);
         if schedule.is_averaged(within) {
             add_to_level(&mut levels[li], phi, phi_area, settled);
@@ -677,11 +1034,11 @@ fn drive<S: Scalar>(
             taps_file
                 .sync_data()
                 .map_err(|e| io_failed("cannot sync", &taps_path, e))?;
-            boundary = WorldSnapshot::capture(&world);
-            write_checkpoint(dir, scene, &fp, taps_done, &info, &rng, &boundary)?;
+            boundary = WorldSnapshot::capture(world);
+            write_checkpoint(dir, scene, &fp, taps_done, info, rng, &boundary)?;
             last_checkpoint = taps_done;
         } else {
-            boundary = WorldSnapshot::capture(&world);
+            boundary = WorldSnapshot::capture(world);
         }
         progress.tap(
             tap,
@@ -697,7 +1054,7 @@ fn drive<S: Scalar>(
         taps_file
             .sync_data()
             .map_err(|e| io_failed("cannot sync", &taps_path, e))?;
-        write_checkpoint(dir, scene, &fp, taps_done, &info, &rng, &boundary)?;
+        write_checkpoint(dir, scene, &fp, taps_done, info, rng, &boundary)?;
     }
     let completed = (taps_done / schedule.taps_per_level) as usize;
     write_levels(dir, &schedule, &levels, completed)?;
@@ -707,7 +1064,7 @@ fn drive<S: Scalar>(
         RunEnd::WallLimit => "wall-limit",
     };
     write_run_json(
-        dir, scene, &fp, status, None, taps_done, total, &info, started,
+        dir, scene, &fp, status, None, taps_done, total, info, started,
     )?;
     progress.finish();
     match end {
@@ -726,6 +1083,7 @@ fn drive<S: Scalar>(
 
 #[derive(Default)]
 struct RunInfoState {
+    taps_done: u64,
     prep_steps: u64,
     prep_settled: bool,
     unsettled: u64,

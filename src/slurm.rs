@@ -343,7 +343,7 @@ pub fn collect(out: &Path, resubmit: bool) -> Result<Collected, RunError> {
                 format!("failed after {taps_done} taps: {error}")
             }
         };
-        println!("{:>4}  {:<14} {text}", l.task, l.name);
+        say!("{:>4}  {:<14} {text}", l.task, l.name);
     }
     if failed {
         return Ok(Collected::Failed);
@@ -351,7 +351,7 @@ pub fn collect(out: &Path, resubmit: bool) -> Result<Collected, RunError> {
     if !unfinished.is_empty() {
         if resubmit {
             let (a, c) = submit(out, Some(&unfinished)).map_err(RunError::Failed)?;
-            println!(
+            say!(
                 "resubmitted {} unfinished tasks as job {a}; collect follows as job {c}",
                 unfinished.len()
             );
@@ -368,7 +368,7 @@ pub fn collect(out: &Path, resubmit: bool) -> Result<Collected, RunError> {
         out,
         &format!("polytap sweep --preset {preset}: summary"),
     )?;
-    println!(
+    say!(
         "all {} runs done: figures in {}, summary in {}",
         lines.len(),
         out.join("figures").display(),

@@ -612,6 +612,115 @@ fn interrupted_then_resumed(signal: &str) {
     );
 }
 
+/// Ctrl-C while the deposit settles (3000 particles: several seconds of settling) stops the
+/// run within a second or two, exit 3, run.json "interrupted", the lock released; while it
+/// runs, a second run into the same directory is refused (the lock), changing nothing.
+#[test]
+fn a_signal_during_preparation_is_honoured_and_a_running_directory_is_locked() {
+    let d = scratch("prep-signal");
+    let out = d.join("run");
+    let mut child = bin()
+        .args([
+            "run",
+            "--preset",
+            "quick",
+            "--particles",
+            "3000",
+            "--quiet",
+            "--out",
+        ])
+        .arg(&out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t = Instant::now();
+    while !out.join("run.json").exists() {
+        assert!(child.try_wait().unwrap().is_none(), "the run ended early");
+        assert!(t.elapsed() < Duration::from_secs(60), "no run.json");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let info: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    assert_eq!(info["status"], "preparing");
+    assert!(out.join("run.lock").exists());
+    let o = run(&["run", "--resume", out.to_str().unwrap(), "--quiet"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("in use by another polytap run"),
+        "{}",
+        stderr(&o)
+    );
+    let o = run(&[
+        "run",
+        "--preset",
+        "tiny",
+        "--force",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        out.join("scene.toml").exists(),
+        "--force did not touch a running run"
+    );
+
+    let k = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(k.success());
+    let signalled = Instant::now();
+    let status = child.wait().unwrap();
+    let took = signalled.elapsed();
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+    assert_eq!(status.code(), Some(3), "{err}");
+    assert!(took < Duration::from_secs(5), "took {took:?} to stop");
+    let info: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    assert_eq!(info["status"], "interrupted");
+    assert_eq!(info["taps_done"], 0);
+    assert!(!out.join("run.lock").exists(), "the lock outlived the run");
+}
+
+/// A run that fails while running (here: δt = 1 with the translation clamp lifted, which
+/// throws a particle out of the box within a few steps of settling) exits 1 and leaves
+/// run.json saying "failed" with the reason — never "running" or "preparing".
+#[test]
+fn a_failed_run_says_so_in_run_json() {
+    let d = scratch("failed");
+    let scene = d.join("s.toml");
+    let text = String::from_utf8(run(&["scene", "show", "tiny"]).stdout).unwrap();
+    let text = text
+        .lines()
+        .map(|l| {
+            if l.starts_with("dt =") {
+                "dt = 1.0".to_string()
+            } else if l.starts_with("max_translation =") {
+                "max_translation = 100.0".to_string()
+            } else if l.starts_with("count =") {
+                "count = 200".to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    std::fs::write(&scene, text).unwrap();
+    let out = d.join("run");
+    let o = run(&["run", "--scene", scene.to_str().unwrap(), "--quiet", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let info: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    assert_eq!(info["status"], "failed", "{info}");
+    let reason = info["error"].as_str().unwrap_or("");
+    assert!(reason.contains("preparation") || reason.contains("tap"), "{reason}");
+    assert!(stderr(&o).contains(reason), "{} / {reason}", stderr(&o));
+    assert!(!out.join("run.lock").exists());
+}
+
 #[test]
 fn a_run_interrupted_by_sigint_resumes_to_the_same_hashes() {
     interrupted_then_resumed("-INT");

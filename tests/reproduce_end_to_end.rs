@@ -218,10 +218,6 @@ fn bad_reproduce_arguments_exit_2() {
         (vec!["reproduce", "--shapes", "2"], "--shapes"),
         (vec!["reproduce", "--jobs", "0"], "--jobs"),
         (
-            vec!["reproduce", "--jobs", "100000"],
-            "--jobs 100000: at most 256",
-        ),
-        (
             vec!["reproduce", "--estimate", "--estimate-taps", "0"],
             "--estimate-taps",
         ),

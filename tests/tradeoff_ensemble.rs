@@ -39,6 +39,7 @@ fn tiny() -> Design {
 const QUIET: Progress = Progress {
     quiet: true,
     label: "test",
+    stop: None,
 };
 
 /// Everything but the CPU times.
@@ -65,8 +66,8 @@ fn physics(t: &Tradeoff) -> Vec<String> {
 fn one_and_two_workers_and_a_resumed_run_give_the_same_results() {
     let d = tiny();
     let (a, b) = (scratch("one"), scratch("two"));
-    let ta = run(&d, &a, 1, &QUIET).unwrap();
-    let tb = run(&d, &b, 2, &QUIET).unwrap();
+    let ta = run(&d, &a, 1, &QUIET).unwrap().unwrap();
+    let tb = run(&d, &b, 2, &QUIET).unwrap().unwrap();
     assert_eq!(physics(&ta), physics(&tb));
     // The reference's error is zero; the others measured something at every Γ.
     let r = ta.reference().unwrap();
@@ -82,12 +83,12 @@ fn one_and_two_workers_and_a_resumed_run_give_the_same_results() {
     std::fs::remove_file(units.join("fixed-2x-dt1-20-20").join("pile-1.json")).unwrap();
     std::fs::remove_file(units.join("f64-2x-dt0.5-50-50").join("pile-2.json")).unwrap();
     std::fs::remove_file(units.join("fixed-soft-dt1-s4").join("probes.json")).unwrap();
-    let tc = run(&d, &a, 2, &QUIET).unwrap();
+    let tc = run(&d, &a, 2, &QUIET).unwrap().unwrap();
     assert_eq!(physics(&ta), physics(&tc));
     // A finished trade-off rerun computes nothing: no unit file is rewritten.
     let unit = units.join("fixed-2x-dt1-20-20").join("pile-0.json");
     let stamp = std::fs::metadata(&unit).unwrap().modified().unwrap();
-    let td = run(&d, &a, 1, &QUIET).unwrap();
+    let td = run(&d, &a, 1, &QUIET).unwrap().unwrap();
     assert_eq!(physics(&ta), physics(&td));
     assert_eq!(stamp, std::fs::metadata(&unit).unwrap().modified().unwrap());
 }

@@ -39,7 +39,7 @@ use serde::{Deserialize, Serialize};
 use stats::Interval;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 /// Largest ensemble a design may ask for (beyond these, a typo, not an experiment).
 pub const MAX_PILES: usize = 1000;
@@ -778,6 +778,8 @@ pub fn aggregate(
 pub struct Progress<'a> {
     pub quiet: bool,
     pub label: &'a str,
+    /// Set by Ctrl-C / SIGTERM: take no further unit (those in progress finish and are kept).
+    pub stop: Option<&'a AtomicBool>,
 }
 
 fn unit_path(out: &Path, cell: &Cell, pile: usize) -> PathBuf {
@@ -828,13 +830,14 @@ enum Work {
 /// Run every unit not already in `out` on `jobs` workers, then aggregate and write the
 /// results (tradeoff.json, .csv, .md, pareto.svg/.png). `out` keeps design.json (the design
 /// and the engine) and one file per unit; a directory holding another design or another
-/// engine's units is refused, never overwritten or mixed.
+/// engine's units is refused, never overwritten or mixed. `None`: stopped by
+/// `progress.stop` before every unit was done (the finished units are kept; rerun to go on).
 pub fn run(
     design: &Design,
     out: &Path,
     jobs: usize,
     progress: &Progress,
-) -> Result<Tradeoff, RunError> {
+) -> Result<Option<Tradeoff>, RunError> {
     design.validate().map_err(RunError::Input)?;
     let stamp = Stamp {
         engine: engine_id(),
@@ -900,6 +903,9 @@ pub fn run(
     let first_error: Mutex<Option<RunError>> = Mutex::new(None);
     let worker = || {
         loop {
+            if progress.stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
+                return;
+            }
             let i = next.fetch_add(1, Ordering::Relaxed);
             if i >= total || first_error.lock().expect("not poisoned").is_some() {
                 return;
@@ -974,6 +980,10 @@ pub fn run(
     if let Some(e) = first_error.into_inner().expect("not poisoned") {
         return Err(e);
     }
+    // Stopped before every unit was taken (a stop after the last one changes nothing).
+    if next.load(Ordering::Relaxed) < total {
+        return Ok(None);
+    }
     // Aggregate from the files, whether computed now or before, so that a resumed trade-off
     // and an uninterrupted one read the same bits.
     let mut units: Vec<UnitResult> = Vec::new();
@@ -986,7 +996,7 @@ pub fn run(
     }
     let t = aggregate(design, &units, &probes);
     table::write_all(&t, out)?;
-    Ok(t)
+    Ok(Some(t))
 }
 
 /// Redraw tradeoff.md, tradeoff.csv and the Pareto plot from `dir`'s tradeoff.json.
