@@ -710,13 +710,23 @@ fn a_failed_run_says_so_in_run_json() {
         .join("\n");
     std::fs::write(&scene, text).unwrap();
     let out = d.join("run");
-    let o = run(&["run", "--scene", scene.to_str().unwrap(), "--quiet", "--out", out.to_str().unwrap()]);
+    let o = run(&[
+        "run",
+        "--scene",
+        scene.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     let info: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
     assert_eq!(info["status"], "failed", "{info}");
     let reason = info["error"].as_str().unwrap_or("");
-    assert!(reason.contains("preparation") || reason.contains("tap"), "{reason}");
+    assert!(
+        reason.contains("preparation") || reason.contains("tap"),
+        "{reason}"
+    );
     assert!(stderr(&o).contains(reason), "{} / {reason}", stderr(&o));
     assert!(!out.join("run.lock").exists());
 }
