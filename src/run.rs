@@ -143,12 +143,7 @@ pub fn start(scene: &Scene, dir: &Path, opts: &RunOptions) -> Result<RunEnd, Run
         .map_err(|e| RunError::Input(e.to_string()))?;
     // The directory's refusals first (read-only), so they do not wait for the placement;
     // `begin` checks again under the lock.
-    if dir.exists() && !dir.is_dir() {
-        return Err(RunError::Input(format!(
-            "{} exists and is not a directory; choose another --out",
-            dir.display()
-        )));
-    }
+    refuse_non_directory(dir)?;
     if dir.is_dir() {
         RunLock::check(dir)?;
         if !opts.force {
@@ -161,12 +156,7 @@ pub fn start(scene: &Scene, dir: &Path, opts: &RunOptions) -> Result<RunEnd, Run
 /// Create (or, with `force`, clear) the run directory, lock it, and write the resolved scene
 /// and the taps.csv header. Problems with the directory are the user's (`--out`): input errors.
 fn begin(dir: &Path, scene: &Scene, force: bool) -> Result<RunLock, RunError> {
-    if dir.exists() && !dir.is_dir() {
-        return Err(RunError::Input(format!(
-            "{} exists and is not a directory; choose another --out",
-            dir.display()
-        )));
-    }
+    refuse_non_directory(dir)?;
     let created = !dir.exists();
     if created {
         std::fs::create_dir_all(dir).map_err(|e| {
@@ -481,36 +471,26 @@ fn dispatch(
     }
 }
 
+/// Clear polytap's files from an existing run directory (`--force`), or refuse it when it
+/// holds a run and `force` is off.
 fn prepare_directory(dir: &Path, force: bool) -> Result<(), RunError> {
-    if dir.exists() {
-        if !dir.is_dir() {
-            return Err(RunError::Input(format!(
-                "{} exists and is not a directory",
-                dir.display()
-            )));
-        }
-        if !force {
-            refuse_existing_run(dir)?;
-        }
-        let ours: Vec<PathBuf> = RUN_FILES
-            .iter()
-            .map(|f| dir.join(f))
-            .filter(|p| p.exists())
-            .collect();
-        if !ours.is_empty() {
-            for p in ours {
-                std::fs::remove_file(&p).map_err(|e| {
-                    RunError::Input(format!("--force cannot remove {}: {e}", p.display()))
-                })?;
-            }
-        }
-    } else {
-        std::fs::create_dir_all(dir).map_err(|e| {
-            RunError::Input(format!(
-                "cannot create the run directory {}: {e}; choose another --out",
-                dir.display()
-            ))
-        })?;
+    if !force {
+        return refuse_existing_run(dir);
+    }
+    for p in RUN_FILES.iter().map(|f| dir.join(f)).filter(|p| p.exists()) {
+        std::fs::remove_file(&p)
+            .map_err(|e| RunError::Input(format!("--force cannot remove {}: {e}", p.display())))?;
+    }
+    Ok(())
+}
+
+/// Refuse a `--out` that exists and is not a directory.
+fn refuse_non_directory(dir: &Path) -> Result<(), RunError> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(RunError::Input(format!(
+            "{} exists and is not a directory; choose another --out",
+            dir.display()
+        )));
     }
     Ok(())
 }

@@ -17,6 +17,7 @@ use crate::config::{
     WorldConfig,
 };
 use crate::num::{Fx, Scalar, ScalarKind, Vec2};
+use crate::protocol::deposition::{ColumnStart, PlacementError, column_start};
 use crate::protocol::schedule::{Level, Schedule};
 use crate::shape::{MAX_POLYGON_SIDES, MIN_POLYGON_SIDES, Shape, ShapeError, ShapeKind};
 use core::fmt;
@@ -680,19 +681,26 @@ impl Scene {
             }
         }
         let b = &self.container;
-        let e = shape.bounding_radius() + b.wall_skin + p.radius / 100.0;
-        if b.width <= 2.0 * e {
-            return Err(SceneError::key(
+        let spec = self.world_config::<f64>().container;
+        let ColumnStart {
+            e,
+            area: column_area,
+            height: start,
+        } = column_start(&shape, p.count as usize, &spec).map_err(|err| {
+            let needed = match err {
+                PlacementError::TooNarrow { needed } => needed,
+                _ => f64::NAN, // column_start refuses nothing else
+            };
+            SceneError::key(
                 "box.width",
                 format!("{} does not fit a particle with its margins", num(b.width)),
                 &format!(
                     "more than 2·(radius + skin + wall_skin + radius/100) = {}",
-                    num(2.0 * e)
+                    num(needed)
                 ),
-            ));
-        }
+            )
+        })?;
         // The placement computes N·πe² in Q32.32 (then divides): it must stay below 2³¹.
-        let column_area = p.count as f64 * core::f64::consts::PI * e * e;
         if column_area >= 1_073_741_824.0 {
             return Err(SceneError::key(
                 "particles.count",
@@ -705,7 +713,6 @@ impl Scene {
                 "N·π·e² < 2³⁰ ≈ 1.07e9, which the placement computes in Q32.32",
             ));
         }
-        let start = (column_area / (0.3 * (b.width - 2.0 * e))).max(2.0 * e);
         if e + start >= b.height {
             return Err(SceneError::key(
                 "box.height",

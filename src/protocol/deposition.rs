@@ -21,6 +21,35 @@ pub fn placement_margin<S: Scalar>(shape: &Shape<S>, spec: &BoxSpec<S>) -> S {
     shape.bounding_radius() + spec.wall_skin + shape.radius() * S::from_ratio(1, 100)
 }
 
+/// Where the loose column starts: the margin `e`, the area `N·π·e²` its bounding circles
+/// cover, and the starting height of the region.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct ColumnStart<S> {
+    pub e: S,
+    pub area: S,
+    pub height: S,
+}
+
+/// The loose column's start (see the module docs), or why the box is too narrow for it.
+/// Scene validation calls this in f64 to refuse what the placement would.
+pub fn column_start<S: Scalar>(
+    shape: &Shape<S>,
+    count: usize,
+    spec: &BoxSpec<S>,
+) -> Result<ColumnStart<S>, PlacementError> {
+    let e = placement_margin(shape, spec);
+    let usable = (spec.width - e) - e;
+    if usable <= S::ZERO {
+        return Err(PlacementError::TooNarrow {
+            needed: (e * S::TWO).to_f64(),
+        });
+    }
+    // H = count · π e² / (0.3 · usable)
+    let area = S::PI * e * e * S::from_int(count.min(i32::MAX as usize) as i32);
+    let height = area.divide(S::from_ratio(3, 10) * usable).max(e * S::TWO);
+    Ok(ColumnStart { e, area, height })
+}
+
 /// Why a placement could not be made.
 #[derive(Copy, Clone, Debug, PartialEq)]
 pub enum PlacementError {
@@ -52,18 +81,10 @@ pub fn random_placement_until<S: Scalar>(
     rng: &mut Pcg32,
     stop: Option<&AtomicBool>,
 ) -> Result<Vec<Pose<S>>, PlacementError> {
-    let e = placement_margin(shape, spec);
+    let ColumnStart { e, height, .. } = column_start(shape, count, spec)?;
+    let mut height = height;
     let min_d2 = (e * S::TWO) * (e * S::TWO);
     let (x_lo, x_hi) = (e, spec.width - e);
-    let usable = x_hi - x_lo;
-    if usable <= S::ZERO {
-        return Err(PlacementError::TooNarrow {
-            needed: (e * S::TWO).to_f64(),
-        });
-    }
-    // H = count · π e² / (0.3 · usable)
-    let area = S::PI * e * e * S::from_int(count.min(i32::MAX as usize) as i32);
-    let mut height = area.divide(S::from_ratio(3, 10) * usable).max(e * S::TWO);
     let mut placed: Vec<Vec2<S>> = Vec::with_capacity(count);
     let mut poses = Vec::with_capacity(count);
     let mut draws = 0u32;
