@@ -131,7 +131,13 @@ pub struct SoftStepParams<S> {
     pub damping_ratio: S,
     /// Largest speed at which an overlap is pushed apart (`contactSpeed` = 3 r per time unit).
     pub contact_speed: S,
+    /// Overlap the push-out leaves alone (Box2D v3: none; `soft.rs` says why polytap keeps
+    /// some).
+    pub push_out_slop: S,
 }
+
+/// The soft step's default push-out slop (`SoftStepParams::push_out_slop`).
+pub const PUSH_OUT_SLOP: f64 = 0.001;
 
 impl<S: Scalar> SoftStepParams<S> {
     pub fn box2d_v3() -> Self {
@@ -140,6 +146,7 @@ impl<S: Scalar> SoftStepParams<S> {
             contact_hertz: S::from_int(30),
             damping_ratio: S::from_int(10),
             contact_speed: S::from_int(3),
+            push_out_slop: S::from_f64(PUSH_OUT_SLOP),
         }
     }
 }

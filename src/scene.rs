@@ -214,6 +214,10 @@ pub struct SolverSection {
     /// Soft step only: largest push-out speed of an overlap (default 3).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub contact_speed: Option<f64>,
+    /// Soft step only: overlap the push-out leaves alone (default `config::PUSH_OUT_SLOP`;
+    /// Box2D v3's is 0).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub push_out_slop: Option<f64>,
 }
 
 /// The solver names a scene file accepts for `solver.kind`.
@@ -254,6 +258,7 @@ impl Default for SolverSection {
             contact_hertz: None,
             damping_ratio: None,
             contact_speed: None,
+            push_out_slop: None,
         }
     }
 }
@@ -533,6 +538,7 @@ impl Scene {
                 ("solver.contact_hertz", s.contact_hertz.is_some()),
                 ("solver.damping_ratio", s.damping_ratio.is_some()),
                 ("solver.contact_speed", s.contact_speed.is_some()),
+                ("solver.push_out_slop", s.push_out_slop.is_some()),
             ] {
                 if given {
                     return Err(SceneError::key(
@@ -560,6 +566,9 @@ impl Scene {
                     "0 < value ≤ 1000",
                 ));
             }
+        }
+        if let Some(slop) = s.push_out_slop {
+            finite_in("solver.push_out_slop", slop, 0.0, p.radius)?;
         }
         finite_in("rest.linear", self.rest.linear, 0.0, 1000.0)?;
         finite_in("rest.angular", self.rest.angular, 0.0, 1000.0)?;
@@ -827,6 +836,7 @@ impl Scene {
                     contact_hertz: s.contact_hertz.map_or(d.contact_hertz, f),
                     damping_ratio: s.damping_ratio.map_or(d.damping_ratio, f),
                     contact_speed: s.contact_speed.map_or(d.contact_speed, f),
+                    push_out_slop: s.push_out_slop.map_or(d.push_out_slop, f),
                 }
             },
         };

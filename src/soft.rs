@@ -23,7 +23,7 @@
 //! The soft constraint is an implicit spring–damper of frequency f (`contact_hertz`) and
 //! damping ratio ζ: with ω = 2πf, a₁ = 2ζ + hω, a₂ = hω·a₁, a₃ = 1 / (1 + a₂), an overlap s < 0
 //! asks for the velocity `bias = max(a₂a₃·ω/a₁ · min(s + slop, 0), −contact_speed)` (`slop` =
-//! `linear_slop`: an overlap up to it is not pushed out) and the impulse is
+//! `push_out_slop`: an overlap up to it is not pushed out) and the impulse is
 //!
 //! ```text
 //! Δλ = −m_n (a₂a₃ · v_n + bias) − a₃ · λ          (soft solve)
@@ -51,17 +51,20 @@
 //!   sequential pass left a hexagon landing at 0.6 with an upward 0.011 and a spin of −0.039)
 //!   and a flat rebound gets ε (sequentially: 0.052 for 0.058). The soft solve stays
 //!   sequential, as in Box2D v3.
-//! - The push-out leaves `linear_slop` (0.005) of overlap alone, as Box2D 2.x's position
-//!   correction does; Box2D v3 pushes every overlap out. Without the slop a resting contact
-//!   sits at an overlap of ≈ 10⁻⁴ (where the soft push-out balances the load), so a rocking
-//!   of that size lifts it into the speculative range (s > 0), where it is rigid and lets the
-//!   body fall the gap: measured, a pentagon resting in a V (500 pentagons, seed 4, the first
-//!   tap at Γ = 4 after four at Γ = 8, `Fx`) cycled with period 6 steps between a gap of
-//!   +0.0008 and an overlap of −0.0001 at |v| up to 0.015 for the whole 20 000-step cap, above
-//!   the rest tolerance of 0.01 (Box2D v3 would have put it to sleep: its sleep threshold is
-//!   0.05). With the slop the same tap rests after 758 steps and, kept awake, the pile's
-//!   largest |v| falls below 10⁻⁵ within 1200 steps. A resting contact now overlaps by about
-//!   the slop, as in the 2.x solver; `linear_slop = 0` gives Box2D v3's push-out.
+//! - The push-out leaves `push_out_slop` (0.001) of overlap alone; Box2D v3 pushes every
+//!   overlap out. Without a slop a resting contact sits at an overlap of ≈ 10⁻⁴ (where the
+//!   soft push-out balances the load), so a rocking of that size lifts it into the speculative
+//!   range (s > 0), where it is rigid and lets the body fall the gap: measured, a pentagon
+//!   resting in a V (500 pentagons, seed 4, the first tap at Γ = 4 after four at Γ = 8, `Fx`)
+//!   cycled with period 6 steps between a gap of +0.0008 and an overlap of −0.0001 at |v| up
+//!   to 0.015 for the whole 20 000-step cap, above the rest tolerance of 0.01 (Box2D v3 would
+//!   have put it to sleep: its sleep threshold is 0.05). With a slop the same tap rests (758
+//!   steps at 0.005, 565 at 0.001). The slop is what a resting contact overlaps by, so it
+//!   costs mean overlap one for one: in the peers bench (500 pentagons / squares, 5 taps at
+//!   Γ = 4, `Fx`) the mean overlap was 0.0050 / 0.0059 at slop 0, 0.0059 / 0.0060 at 0.001,
+//!   0.0069 / 0.0071 at 0.002 and 0.0097 / 0.0095 at 0.005 (2.x's `linear_slop`), against
+//!   Box2D v3's 0.0049 / 0.0057 in the same run. 0.001 is above the rocking measured (0.0008)
+//!   and costs the least; `push_out_slop = 0` gives Box2D v3's push-out.
 //! - Contacts with the box use the same frequency as contacts between particles. Box2D v3
 //!   stiffens contacts with static bodies to twice it ("static softness"), which its peer in
 //!   `peers/` never gets (its box is a kinematic body); measured here, twice the frequency let
@@ -145,15 +148,14 @@ pub struct SoftStep<S> {
     /// Of every contact (particle pairs and particle–box alike).
     pub softness: Softness<S>,
     pub contact_speed: S,
-    /// Overlap left alone by the push-out (`linear_slop`; see the module docs).
+    /// Overlap left alone by the push-out (`push_out_slop`; see the module docs).
     pub slop: S,
 }
 
 impl<S: Scalar> SoftStep<S> {
-    /// The sub-step constants for step `dt`, with `slop` of overlap left to rest (the scene's
-    /// `linear_slop`). The frequency is capped at an eighth of the sub-step rate (Box2D v3:
-    /// "hertz values get reduced for large time steps").
-    pub fn new(p: &SoftStepParams<S>, dt: S, slop: S) -> Self {
+    /// The sub-step constants for step `dt`. The frequency is capped at an eighth of the
+    /// sub-step rate (Box2D v3: "hertz values get reduced for large time steps").
+    pub fn new(p: &SoftStepParams<S>, dt: S) -> Self {
         let h = dt.divide(S::from_int(p.substeps.clamp(1, 64) as i32));
         let inv_h = h.recip();
         let hertz = p.contact_hertz.min(inv_h * S::from_ratio(1, 8));
@@ -163,7 +165,7 @@ impl<S: Scalar> SoftStep<S> {
             inv_h,
             softness: Softness::new(hertz, p.damping_ratio, h),
             contact_speed: p.contact_speed,
-            slop,
+            slop: p.push_out_slop,
         }
     }
 }
@@ -898,10 +900,10 @@ mod tests {
     fn the_frequency_is_capped_at_an_eighth_of_the_substep_rate() {
         let p = SoftStepParams::<f64>::box2d_v3();
         let dt = 0.035_355_339_059_327_376;
-        let k = SoftStep::new(&p, dt, 0.005);
+        let k = SoftStep::new(&p, dt);
         let capped = Softness::new(0.125 * 4.0 / dt, 10.0, dt / 4.0);
         assert_eq!(k.softness, capped);
-        let k60 = SoftStep::new(&p, 1.0 / 60.0, 0.005);
+        let k60 = SoftStep::new(&p, 1.0 / 60.0);
         assert_eq!(k60.softness, Softness::new(30.0, 10.0, 1.0 / 240.0));
     }
 }

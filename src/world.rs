@@ -277,11 +277,7 @@ impl<S: Scalar> World<S> {
             quiet_steps: 0,
             rest_steps: 0,
             inv_dt: config.solver.dt.recip(),
-            soft: SoftStep::new(
-                &config.solver.soft,
-                config.solver.dt,
-                config.solver.linear_slop,
-            ),
+            soft: SoftStep::new(&config.solver.soft, config.solver.dt),
             scratch: Scratch::default(),
             shapes,
         };

@@ -385,6 +385,14 @@ const MULTI_CASES: &[(&str, Changes, &str)] = &[
         ],
         "contact_hertz",
     ),
+    (
+        "soft step with a push-out slop beyond the radius",
+        &[
+            ("solver.kind", Some("\"soft_step\"")),
+            ("solver.push_out_slop", Some("2.0")),
+        ],
+        "push_out_slop",
+    ),
 ];
 
 #[test]

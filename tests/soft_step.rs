@@ -2,7 +2,7 @@
 //! forms and in a pile — free fall is sub-stepped symplectic Euler to the bit in `Fx` (and to
 //! rounding in f64); an impact above the restitution threshold rebounds at ε times the approach
 //! speed, one below it does not rebound; a square on an incline sticks when tan θ < μ and slides
-//! with a = g(sin θ − μ cos θ) when tan θ > μ; a resting contact keeps `linear_slop` of overlap
+//! with a = g(sin θ − μ cos θ) when tan θ > μ; a resting contact keeps `push_out_slop` of overlap
 //! and is still; a 500-particle pile comes to rest with bounded overlap and sleeps.
 #![allow(clippy::float_arithmetic)]
 
@@ -145,7 +145,7 @@ fn a_pile_of_500_comes_to_rest_with_bounded_overlap_and_sleeps() {
     }
 }
 
-/// A square resting flat on the floor, kept awake: the push-out leaves `linear_slop` of
+/// A square resting flat on the floor, kept awake: the push-out leaves `push_out_slop` of
 /// overlap alone, so the contact settles at an overlap just beyond the slop (where the soft
 /// push-out balances the load) and stays there, still. Box2D v3's push-out (no slop) leaves a
 /// resting contact ≈ 10⁻⁴ deep, within reach of the speculative range, where a rocking pile
@@ -153,7 +153,7 @@ fn a_pile_of_500_comes_to_rest_with_bounded_overlap_and_sleeps() {
 #[test]
 fn a_resting_contact_keeps_the_slop_and_is_still() {
     let cfg = soft::<Fx>();
-    let slop = cfg.solver.linear_slop.to_f64();
+    let slop = cfg.solver.soft.push_out_slop.to_f64();
     let shape = paper_shape::<Fx>(ShapeKind::Polygon(4)).unwrap();
     let lowest = shape.inradius() + shape.skin() + cfg.container.wall_skin;
     let mut w = one_body(
@@ -176,7 +176,7 @@ fn a_resting_contact_keeps_the_slop_and_is_still() {
         "overlap at rest {last:.6} (slop {slop}), spread over the last 1000 steps {spread:.2e}, v {v:?}"
     );
     assert!(
-        last >= slop && last <= slop * 1.2,
+        last >= slop && last <= slop + 0.0005,
         "overlap at rest {last}, expected just beyond the slop {slop}"
     );
     assert!(spread < 1e-6, "the resting overlap still moves by {spread}");
