@@ -118,7 +118,8 @@ pub enum SolverKind {
     SoftStep,
 }
 
-/// Knobs of the soft step, with Box2D v3's defaults (`b2DefaultWorldDef`) in the paper's units.
+/// Knobs of the soft step. Defaults ([`SoftStepParams::defaults`]): Box2D v3's
+/// (`b2DefaultWorldDef`) in the paper's units, and polytap's push-out slop.
 #[derive(Copy, Clone, Debug, PartialEq)]
 pub struct SoftStepParams<S> {
     /// Sub-steps per step (Box2D v3's recommended 4). Contacts are found once per step.
@@ -136,17 +137,15 @@ pub struct SoftStepParams<S> {
     pub push_out_slop: S,
 }
 
-/// The soft step's default push-out slop (`SoftStepParams::push_out_slop`).
-pub const PUSH_OUT_SLOP: f64 = 0.001;
-
 impl<S: Scalar> SoftStepParams<S> {
-    pub fn box2d_v3() -> Self {
+    /// Box2D v3's knobs, with 0.001 of push-out slop where Box2D v3 has none (`soft.rs`).
+    pub fn defaults() -> Self {
         SoftStepParams {
             substeps: 4,
             contact_hertz: S::from_int(30),
             damping_ratio: S::from_int(10),
             contact_speed: S::from_int(3),
-            push_out_slop: S::from_f64(PUSH_OUT_SLOP),
+            push_out_slop: S::from_f64(0.001),
         }
     }
 }
@@ -167,7 +166,7 @@ impl<S: Scalar> SolverParams<S> {
             block_solver: true,
             deep_warm_start: true,
             kind: SolverKind::Box2d2x,
-            soft: SoftStepParams::box2d_v3(),
+            soft: SoftStepParams::defaults(),
         }
     }
 
@@ -176,7 +175,7 @@ impl<S: Scalar> SolverParams<S> {
     /// once per step, so it needs points a little ahead of touching.
     pub fn soft_step(mut self) -> Self {
         self.kind = SolverKind::SoftStep;
-        self.soft = SoftStepParams::box2d_v3();
+        self.soft = SoftStepParams::defaults();
         self.contact_margin = self.linear_slop * S::from_int(4);
         self
     }

@@ -214,7 +214,7 @@ pub struct SolverSection {
     /// Soft step only: largest push-out speed of an overlap (default 3).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub contact_speed: Option<f64>,
-    /// Soft step only: overlap the push-out leaves alone (default `config::PUSH_OUT_SLOP`;
+    /// Soft step only: overlap the push-out leaves alone (default 0.001;
     /// Box2D v3's is 0).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub push_out_slop: Option<f64>,
@@ -830,7 +830,7 @@ impl Scene {
             deep_warm_start: s.deep_warm_start,
             kind: s.solver_kind(),
             soft: {
-                let d = SoftStepParams::<S>::box2d_v3();
+                let d = SoftStepParams::<S>::defaults();
                 SoftStepParams {
                     substeps: s.substeps.map_or(d.substeps, |k| k.clamp(1, 64) as u32),
                     contact_hertz: s.contact_hertz.map_or(d.contact_hertz, f),

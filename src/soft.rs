@@ -898,7 +898,7 @@ mod tests {
 
     #[test]
     fn the_frequency_is_capped_at_an_eighth_of_the_substep_rate() {
-        let p = SoftStepParams::<f64>::box2d_v3();
+        let p = SoftStepParams::<f64>::defaults();
         let dt = 0.035_355_339_059_327_376;
         let k = SoftStep::new(&p, dt);
         let capped = Softness::new(0.125 * 4.0 / dt, 10.0, dt / 4.0);

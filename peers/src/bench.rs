@@ -79,8 +79,9 @@ struct Polytap<S: Scalar> {
 enum Solver {
     /// Box2D 2.x with (velocity, position) iterations.
     Box2d2x(u32, u32),
-    /// The soft step at its defaults (`SoftStepParams::box2d_v3`: 4 sub-steps, 30 Hz, ζ = 10,
-    /// push-out 3), with Box2D v3's speculative distance (4 linear slops) as contact margin.
+    /// The soft step at its defaults (`SoftStepParams::defaults`: 4 sub-steps, 30 Hz, ζ = 10,
+    /// push-out speed 3, push-out slop 0.001), with Box2D v3's speculative distance (4 linear
+    /// slops) as contact margin.
     SoftStep,
 }
 
