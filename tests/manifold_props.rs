@@ -694,3 +694,503 @@ fn near_discontinuity(c: &Case) -> bool {
         .iter()
         .any(|p| (p.separation.to_f64() - margin).abs() < eps)
 }
+
+// ---------------------------------------------------------------------------------------------
+// What a manifold means (issue 15): normal validity, true gaps, Fx against f64
+
+/// The support gap of the two shapes along unit `n` (A → B): how far B's surface lies beyond
+/// A's along `n`, skins and disk radii included. Along the separating direction of a
+/// separated pair it is their distance; its maximum over all directions is the signed
+/// distance (minus the penetration depth when they overlap).
+fn support_gap(a: &Geo, b: &Geo, n: (f64, f64)) -> f64 {
+    let hi = |g: &Geo, u: (f64, f64)| match g {
+        Geo::Poly { verts, skin } => {
+            verts
+                .iter()
+                .map(|p| dot(*p, u))
+                .fold(f64::NEG_INFINITY, f64::max)
+                + skin
+        }
+        Geo::Disk { c, r } => dot(*c, u) + r,
+    };
+    -hi(b, (-n.0, -n.1)) - hi(a, n)
+}
+
+/// The brute-force signed surface distance (skins included).
+fn truth(c: &Case) -> f64 {
+    let (ga, gb) = (geo(&c.a, &c.xa), geo(&c.b, &c.xb));
+    core_signed_distance(&ga, &gb) - skin(&ga) - skin(&gb)
+}
+
+/// The case in f64: the same shapes (radii and skins converted exactly) at the same poses.
+fn manifold_f64(c: &Case) -> Manifold<f64> {
+    let shape = |s: &Shape<Fx>| {
+        if s.is_disk() {
+            Shape::<f64>::disk(s.radius().to_f64()).unwrap()
+        } else {
+            Shape::<f64>::polygon(s.sides() as u32, s.radius().to_f64(), s.skin().to_f64()).unwrap()
+        }
+    };
+    let pose = |x: &Pose<Fx>| {
+        Pose::new(
+            Vec2::new(x.p.x.to_f64(), x.p.y.to_f64()),
+            Rot {
+                c: x.q.c.to_f64(),
+                s: x.q.s.to_f64(),
+            },
+        )
+    };
+    collide::collide(
+        &shape(&c.a),
+        &pose(&c.xa),
+        &shape(&c.b),
+        &pose(&c.xb),
+        c.margin.to_f64(),
+    )
+}
+
+/// Properties (a)–(c) run 10 000 cases each by default (PROPTEST_CASES scales them too).
+fn config_10k() -> ProptestConfig {
+    let base = config();
+    ProptestConfig {
+        cases: base.cases * 10,
+        max_global_rejects: base.cases * 100,
+        ..base
+    }
+}
+
+/// What the rounding of a vertex-to-vertex normal costs in support gap: in `Fx` the two
+/// vertices carry ~4·10⁻⁹ of error (the normal tolerance of the symmetry contract), so their
+/// direction is off by up to 4·10⁻⁹ / (their distance), and along a normal turned by θ the
+/// support gap of shapes of radius r drops by up to 2r·θ.
+fn direction_rounding(c: &Case) -> f64 {
+    let theta = 4e-9 * scale_of(c).max(1.0) / conditioning_length(c);
+    2.0 * scale_of(c) * theta
+}
+
+/// The vertex-to-vertex direction is left to rounding below this distance, and the manifold
+/// takes the separating axis instead (`polygon_polygon::corner`): a gap that small may be
+/// reported as its separating-axis lower bound, off by at most the gap itself.
+const VERTEX_DIRECTION_FLOOR: f64 = 1.0 / (1u64 << 20) as f64;
+
+/// How deep an overlap the normal-validity contract covers, as a fraction of the smaller
+/// radius. A resting pile overlaps by ≤ 0.02 r and the deepest landing seen by 0.08 r
+/// (`tests/deep_landing.rs`); beyond this, many-sided polygons deep inside each other near a
+/// corner get the face manifold that loses the least (`polygon_polygon::collide`), whose depth
+/// `depth_points_and_normal_are_consistent_with_the_true_overlap` bounds.
+const SHALLOW: f64 = 0.1;
+
+proptest! {
+    #![proptest_config(config_10k())]
+
+    /// (a) Normal validity: along the returned normal the shapes' support gap equals the
+    /// reported deepest separation, and that is the signed distance (no other direction
+    /// separates them by more): for separated pairs within the margin and for overlaps up to
+    /// `SHALLOW` of the radius. Tolerances: `tol` (1e-7 of the radius) and the reference-face
+    /// hysteresis (a face is kept unless the other is better by the tie tolerance
+    /// (r_A + r_B)/4096, Box2D's 0.1 linear slop, so that a resting pair does not flip faces on
+    /// rounding noise: along the kept face the gap may differ from the truth by up to it), and
+    /// for the gap along the normal the rounding of a vertex-to-vertex direction.
+    #[test]
+    fn along_the_normal_the_gap_is_the_reported_separation_and_the_truth(c in adversarial_case()) {
+        let m = manifold(&c);
+        let tie = (c.a.tie_tolerance() + c.b.tie_tolerance()).to_f64();
+        prop_assume!(!m.is_empty() && !near_discontinuity(&c));
+        let (ga, gb) = (geo(&c.a, &c.xa), geo(&c.b, &c.xb));
+        let truth = truth(&c);
+        let small = c.a.radius().to_f64().min(c.b.radius().to_f64());
+        prop_assume!(truth > -SHALLOW * small);
+        let t = tol(&c) + if truth.abs() < VERTEX_DIRECTION_FLOOR { truth.abs() } else { 0.0 };
+        let deepest = m.min_separation().unwrap().to_f64();
+        let along = support_gap(&ga, &gb, v(m.normal));
+        prop_assert!((along - deepest).abs() <= t + tie + direction_rounding(&c),
+            "support gap along the normal {} but deepest separation {} (truth {})", along, deepest, truth);
+        prop_assert!((deepest - truth).abs() <= t + tie,
+            "deepest separation {} but the signed distance is {} (normal {:?})", deepest, truth, m.normal);
+    }
+
+    /// (b) A separated pair's reported gap is their true distance (vertex–vertex or
+    /// vertex–edge, by brute force), and the normal is the direction of that distance:
+    /// the support gap along it is the distance, within the tolerances of (a).
+    #[test]
+    fn a_separated_pairs_gap_is_the_true_distance(c in adversarial_case_with_margin()) {
+        let m = manifold(&c);
+        let truth = truth(&c);
+        prop_assume!(!m.is_empty() && truth > 0.0 && !near_discontinuity(&c));
+        let t = tol(&c) + if truth < VERTEX_DIRECTION_FLOOR { truth } else { 0.0 };
+        let deepest = m.min_separation().unwrap().to_f64();
+        let tie = (c.a.tie_tolerance() + c.b.tie_tolerance()).to_f64();
+        prop_assert!((deepest - truth).abs() <= t + tie, "reported gap {} but the distance is {}", deepest, truth);
+        let along = support_gap(&geo(&c.a, &c.xa), &geo(&c.b, &c.xb), v(m.normal));
+        prop_assert!((along - truth).abs() <= t + tie + direction_rounding(&c), "gap along the normal {} but the distance is {}", along, truth);
+    }
+
+    /// (c) `Fx` and f64 agree: on whether there is a contact (away from the margin), and on
+    /// the deepest separation within `tol` and the normal within 1e-6 (away from the places
+    /// where the manifold is discontinuous in the pose).
+    #[test]
+    fn fixed_and_float_manifolds_agree(c in adversarial_case()) {
+        let m = manifold(&c);
+        let f = manifold_f64(&c);
+        let truth = truth(&c);
+        let t = tol(&c);
+        let margin = c.margin.to_f64();
+        if (truth - margin).abs() > t && !near_discontinuity(&c) {
+            prop_assert_eq!(m.is_empty(), f.is_empty(), "Fx {:?} but f64 {:?} (truth {})", m, f, truth);
+        }
+        prop_assume!(!m.is_empty() && !f.is_empty() && !near_discontinuity(&c));
+        let (dm, df) = (m.min_separation().unwrap().to_f64(), f.min_separation().unwrap().to_f64());
+        let t = t + if truth.abs() < VERTEX_DIRECTION_FLOOR { truth.abs() } else { 0.0 };
+        prop_assert!((dm - df).abs() <= t, "deepest separation Fx {} f64 {}", dm, df);
+        let tn = 1e-7 + 4e-9 * scale_of(&c).max(1.0) / conditioning_length(&c);
+        prop_assert!(len(sub(v(m.normal), (f.normal.x, f.normal.y))) <= tn.max(1e-6),
+            "normal Fx {:?} f64 {:?}", m.normal, f.normal);
+    }
+}
+
+/// The issue's three reproducers: `NA RA XA YA CA SA NB RB XB YB CB SB`, N sides (0 = disk),
+/// circumradius, centre, cos/sin of the rotation, vertex k at angle 2πk/N before the rotation;
+/// skin 0, margin 0.01.
+fn reproducer(line: &str) -> Case {
+    let v: Vec<f64> = line
+        .split_whitespace()
+        .map(|t| t.parse().unwrap())
+        .collect();
+    let shape_pose = |o: usize| {
+        let (n, r) = (v[o] as u32, v[o + 1]);
+        // polytap's vertex k sits at 2π(k/N − 1/(2N) − 1/4): turn by 1/(2N) + 1/4 more.
+        let (shape, extra) = if n == 0 {
+            (Shape::disk(fx(r)).unwrap(), 0.0)
+        } else {
+            (
+                Shape::polygon(n, fx(r), Fx::ZERO).unwrap(),
+                core::f64::consts::TAU * (0.5 / n as f64 + 0.25),
+            )
+        };
+        let th = v[o + 5].atan2(v[o + 4]) + extra;
+        let pose = Pose::new(
+            Vec2::new(fx(v[o + 2]), fx(v[o + 3])),
+            Rot {
+                c: fx(th.cos()),
+                s: fx(th.sin()),
+            },
+        );
+        (shape, pose)
+    };
+    let (a, xa) = shape_pose(0);
+    let (b, xb) = shape_pose(6);
+    Case {
+        a,
+        xa,
+        b,
+        xb,
+        margin: fx(0.01),
+    }
+}
+
+/// Corner contacts within the margin: a hexagon's vertex 4.796e-3 from a 12-gon's was
+/// reported 5.496e-3 away with a normal 23° off (the clipped face manifold).
+#[test]
+fn a_corner_gap_within_the_margin_is_the_vertex_distance() {
+    let c = reproducer(
+        "6 1.0 26.53126047452985 11.942598456367758 -0.3133657299989692 0.9496325180101054 12 1.0 27.39676617574113 10.153524390697228 -0.998345408273301 -0.05750170240624069",
+    );
+    let truth = truth(&c);
+    assert!(
+        (truth - 4.796e-3).abs() < 1e-6,
+        "the reproducer's distance {truth}"
+    );
+    for (name, deepest, normal) in [
+        (
+            "Fx",
+            manifold(&c).min_separation().map(|s| s.to_f64()),
+            v(manifold(&c).normal),
+        ),
+        ("f64", manifold_f64(&c).min_separation(), {
+            let n = manifold_f64(&c).normal;
+            (n.x, n.y)
+        }),
+    ] {
+        let deepest = deepest.unwrap_or_else(|| panic!("{name}: no contact"));
+        assert!(
+            (deepest - truth).abs() < 1e-7,
+            "{name}: gap {deepest}, distance {truth}"
+        );
+        let along = support_gap(&geo(&c.a, &c.xa), &geo(&c.b, &c.xb), normal);
+        assert!(
+            (along - truth).abs() < 1e-7,
+            "{name}: gap along the normal {along}"
+        );
+    }
+}
+
+/// An exact tip-on-tip touch (separation 5e-16): in `Fx` the right face missed its side plane
+/// by ~3 ulps and the manifold came back with a normal along which the shapes overlap by
+/// 0.07–0.55 r.
+#[test]
+fn an_exact_tip_on_tip_touch_gets_a_normal_along_which_they_touch() {
+    let c = reproducer(
+        "7 1.0 4.314635284275989 10.104235164552001 -0.9523574665523669 -0.304984025650455 12 1.0 5.333149108863404 8.383006071977652 -0.49068560380425763 -0.8713366962427619",
+    );
+    let truth = truth(&c);
+    assert!(truth.abs() < 1e-8, "the reproducer's distance {truth}");
+    let m = manifold(&c);
+    let f = manifold_f64(&c);
+    for (name, normal, deepest) in [
+        ("Fx", v(m.normal), m.min_separation().map(|s| s.to_f64())),
+        ("f64", (f.normal.x, f.normal.y), f.min_separation()),
+    ] {
+        let deepest = deepest.unwrap_or_else(|| panic!("{name}: no contact"));
+        let along = support_gap(&geo(&c.a, &c.xa), &geo(&c.b, &c.xb), normal);
+        assert!(
+            along.abs() < 1e-7,
+            "{name}: along the normal {normal:?} the gap is {along}"
+        );
+        assert!(deepest.abs() < 1e-7, "{name}: separation {deepest}");
+    }
+}
+
+/// Squares r = 0.001 near (−1e6, −1e6) touching at 7e-12: in `Fx` the vertices coincide, the
+/// vertex-to-vertex vector is zero, and the contact was dropped.
+#[test]
+fn tiny_squares_touching_far_from_the_origin_keep_their_contact() {
+    let c = reproducer(
+        "4 0.001 -999999.9953018085 -999999.983549867 -0.7651621885402546 -0.6438375767445449 4 0.001 -999999.9968321328 -999999.9848375422 0.7651622340123645 0.6438375227036768",
+    );
+    let truth = truth(&c);
+    assert!(truth.abs() < 1e-8, "the reproducer's distance {truth}");
+    let m = manifold(&c);
+    let deepest = m.min_separation().expect("Fx: no contact").to_f64();
+    let along = support_gap(&geo(&c.a, &c.xa), &geo(&c.b, &c.xb), v(m.normal));
+    assert!(
+        along.abs() < 1e-8,
+        "along the normal {:?} the gap is {along}",
+        m.normal
+    );
+    assert!(deepest.abs() < 1e-8, "separation {deepest}");
+    assert!(!manifold_f64(&c).is_empty(), "f64: no contact");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Adversarial generators (issue 15): tip on tip and tip on edge, the tilers' lattice,
+// near-anti-parallel faces at angles 1e-9…1e-3, tiny and huge scales
+
+#[derive(Clone, Debug)]
+enum Adversary {
+    /// One of the uniform placements above.
+    Any(Placement),
+    /// Vertex `j` of B on face `k` of A at `along` ∈ (0, 1) of it, at `gap` (× r) off it.
+    TipOnEdge {
+        k: u32,
+        j: u32,
+        along: f64,
+        gap: f64,
+        rot_turn: u64,
+    },
+    /// B a copy of A (made the same shape) at a neighbour site of the tiling A's shape makes
+    /// (squares, hexagons and triangles tile the plane): across face `k`, or across the corner
+    /// between faces `k` and `k + 1` (squares); perturbed by `noise` (× r) in position and
+    /// `twist` in angle.
+    Lattice {
+        k: u32,
+        corner: bool,
+        noise: (f64, f64),
+        twist: f64,
+    },
+    /// Vertex `j` of B pointing at vertex `i` of A from `gap` (× r) away, each turned by up
+    /// to half its exterior angle (`spread_*` ∈ [−1, 1]) so the two stay tip to tip: exact
+    /// touches, and the corner gaps within the margin where a face manifold overstates the gap.
+    TipOnTip {
+        i: u32,
+        j: u32,
+        gap: f64,
+        spread_a: f64,
+        spread_b: f64,
+    },
+    /// Near-anti-parallel faces, twisted by ±10^`log_twist` (−9…−3).
+    Twisted {
+        k: u32,
+        log_twist: f64,
+        negative: bool,
+        gap: f64,
+        slide: f64,
+    },
+}
+
+fn adversary() -> impl Strategy<Value = Adversary> {
+    let tiny = || prop_oneof![Just(0.0), -1e-9f64..1e-9, -1e-6f64..1e-6, -1e-3f64..1e-3];
+    prop_oneof![
+        3 => placement().prop_map(Adversary::Any),
+        2 => (0u32..64, 0u32..64, 0.0f64..1.0, tiny(), any::<u64>())
+            .prop_map(|(k, j, along, gap, rot_turn)| Adversary::TipOnEdge { k, j, along, gap, rot_turn }),
+        2 => (0u32..64, any::<bool>(), (tiny(), tiny()), prop_oneof![Just(0.0), -1e-9f64..1e-9, -1e-4f64..1e-4])
+            .prop_map(|(k, corner, noise, twist)| Adversary::Lattice { k, corner, noise, twist }),
+        3 => (0u32..64, 0u32..64, prop_oneof![Just(0.0), 0.0f64..1e-9, 0.0f64..0.02], -1.0f64..1.0, -1.0f64..1.0)
+            .prop_map(|(i, j, gap, spread_a, spread_b)| Adversary::TipOnTip { i, j, gap, spread_a, spread_b }),
+        2 => (0u32..64, -9.0f64..-3.0, any::<bool>(), prop_oneof![Just(0.0), -1e-6f64..1e-6, -0.01f64..0.01], -1.0f64..1.0)
+            .prop_map(|(k, log_twist, negative, gap, slide)| Adversary::Twisted { k, log_twist, negative, gap, slide }),
+    ]
+}
+
+/// Sides for the lattice: the three tilers.
+fn tiler(n: Option<u32>) -> u32 {
+    match n {
+        Some(3) | Some(6) => n.unwrap(),
+        Some(k) if k % 3 == 0 => 3,
+        Some(k) if k % 2 == 0 => 6,
+        _ => 4,
+    }
+}
+
+fn adversarial_case() -> impl Strategy<Value = Case> {
+    adversarial_case_margins(prop_oneof![Just(0.0), 0.0f64..0.05].boxed())
+}
+
+/// With a margin, so that separated pairs are reported.
+fn adversarial_case_with_margin() -> impl Strategy<Value = Case> {
+    adversarial_case_margins((0.001f64..0.05).boxed())
+}
+
+fn adversarial_case_margins(margin: BoxedStrategy<f64>) -> impl Strategy<Value = Case> {
+    (
+        sides(),
+        sides(),
+        radius(),
+        radius(),
+        any::<bool>(),
+        any::<u64>(),
+        adversary(),
+        common_offset(),
+        margin,
+    )
+        .prop_map(|(na, nb, ra, rb, skin_on, rot_a, adv, off, margin_frac)| {
+            let rb = rb.clamp(ra / 64.0, ra * 64.0);
+            let (na, nb, rb) = match adv {
+                Adversary::Lattice { .. } => (Some(tiler(na)), Some(tiler(na)), ra),
+                Adversary::TipOnEdge { .. }
+                | Adversary::TipOnTip { .. }
+                | Adversary::Twisted { .. } => (na.or(Some(5)), nb.or(Some(5)), rb),
+                Adversary::Any(_) => (na, nb, rb),
+            };
+            let a = make_shape(na, ra, skin_on);
+            let b = make_shape(nb, rb, skin_on);
+            let xa = Pose::new(Vec2::new(fx(off.0), fx(off.1)), Rot::from_turn_bits(rot_a));
+            let xb = place_adversary(&a, &xa, &b, &adv);
+            Case {
+                a,
+                xa,
+                b,
+                xb,
+                margin: fx(margin_frac * ra.min(rb)),
+            }
+        })
+}
+
+fn place_adversary(a: &Shape<Fx>, xa: &Pose<Fx>, b: &Shape<Fx>, adv: &Adversary) -> Pose<Fx> {
+    let r = a.radius().to_f64();
+    let skins = a.skin() + b.skin();
+    match *adv {
+        Adversary::Any(ref p) => place_b(a, xa, b, p),
+        Adversary::TipOnEdge {
+            k,
+            j,
+            along,
+            gap,
+            rot_turn,
+        } => {
+            let k = k as usize % a.sides();
+            let n = xa.q.apply(a.normals()[k]);
+            let (v0, v1) = (
+                xa.apply(a.vertices()[k]),
+                xa.apply(a.vertices()[(k + 1) % a.sides()]),
+            );
+            let on = v0 + (v1 - v0).scale(fx(along)) + n.scale(skins + fx(gap * r));
+            // B turned so that its vertex j points against n (its tip into A's face), then
+            // turned by up to ± half its corner's exterior angle so it stays a tip.
+            let vb = b.vertices()[j as usize % b.sides()];
+            let spread =
+                Rot::<Fx>::from_turn_bits(rot_turn).s.to_f64() * 0.5 * core::f64::consts::TAU
+                    / b.sides() as f64
+                    * 0.5;
+            let ang =
+                (-n.y.to_f64()).atan2(-n.x.to_f64()) - vb.y.to_f64().atan2(vb.x.to_f64()) + spread;
+            let qb = Rot {
+                c: fx(ang.cos()),
+                s: fx(ang.sin()),
+            };
+            Pose::new(on - qb.apply(vb), qb)
+        }
+        Adversary::Lattice {
+            k,
+            corner,
+            noise,
+            twist,
+        } => {
+            let k = k as usize % a.sides();
+            let step = |k: usize| {
+                xa.q.apply(a.normals()[k % a.sides()])
+                    .scale((a.inradius() + a.skin()) * Fx::from_int(2))
+            };
+            let mut d = step(k);
+            if corner && a.sides() == 4 {
+                d += step(k + 1);
+            }
+            let qb = if a.sides() == 3 {
+                // A triangle's neighbour across a face is the same triangle turned half a turn,
+                // its centre at 2 · inradius across that face.
+                xa.q.compose(Rot::from_turns(1, 2))
+            } else {
+                xa.q
+            };
+            let qb = Rot::<Fx>::from_angle(fx(twist)).compose(qb).normalized();
+            Pose::new(xa.p + d + Vec2::new(fx(noise.0 * r), fx(noise.1 * r)), qb)
+        }
+        Adversary::TipOnTip {
+            i,
+            j,
+            gap,
+            spread_a,
+            spread_b,
+        } => {
+            let va_local = a.vertices()[i as usize % a.sides()];
+            let half_ext = |n: usize| core::f64::consts::PI / n as f64;
+            let dir_a =
+                va_local.y.to_f64().atan2(va_local.x.to_f64()) + spread_a * half_ext(a.sides());
+            let (qa_c, qa_s) = (xa.q.c.to_f64(), xa.q.s.to_f64());
+            let world = dir_a + qa_s.atan2(qa_c);
+            let u = (world.cos(), world.sin());
+            let va = xa.apply(va_local);
+            let tip = va
+                + Vec2::new(fx(u.0 * (gap * r)), fx(u.1 * (gap * r)))
+                + Vec2::new(fx(u.0), fx(u.1)).scale(skins);
+            let vb = b.vertices()[j as usize % b.sides()];
+            let ang = (world + core::f64::consts::PI) - vb.y.to_f64().atan2(vb.x.to_f64())
+                + spread_b * half_ext(b.sides());
+            let qb = Rot {
+                c: fx(ang.cos()),
+                s: fx(ang.sin()),
+            };
+            Pose::new(tip - qb.apply(vb), qb)
+        }
+        Adversary::Twisted {
+            k,
+            log_twist,
+            negative,
+            gap,
+            slide,
+        } => {
+            let twist = 10f64.powf(log_twist) * if negative { -1.0 } else { 1.0 };
+            place_b(
+                a,
+                xa,
+                b,
+                &Placement::NearParallel {
+                    k,
+                    twist,
+                    gap,
+                    slide,
+                },
+            )
+        }
+    }
+}

@@ -21,6 +21,15 @@ use crate::shape::Shape;
 /// incident face = face of the other polygon most anti-parallel to the reference normal
 /// clip the incident edge to the reference face's side planes  t·x ∈ [−h, h]
 /// keep clipped points whose separation (n·x − inradius − skins) ≤ margin
+/// exact = the face's axis is within tol of the largest separation and clipping kept its
+///         deepest incident vertex (lost ≤ tol): return the preferred face, else the other
+/// otherwise (a corner: the deepest part of the incident edge lies beyond a face end)
+///   apart (sat > 0):  the closest features are two vertices: the smallest true distance of
+///                     the incident vertices to the other polygon (or of the inexact face's
+///                     clipped points), never below sat; two vertices closer than 2⁻²⁰, or
+///                     coincident, have no direction: the separating axis instead (`corner`)
+///   touching/overlapping: the deepest incident vertex along the separating axis (no
+///                     hysteresis): depth = the penetration depth (`axis_vertex`)
 /// ```
 ///
 /// Regular polygons make two steps cheap. The support `h_B(u)` is found by starting at the
@@ -58,11 +67,14 @@ pub fn collide<S: Scalar>(
     }
 
     // Prefer A's face unless B's is clearly better (hysteresis keeps the reference stable
-    // from step to step). Clipping can cut away the deepest part of the incident edge when it
-    // lies beyond an end of the reference face (the other shape touches near a corner): then
-    // the manifold under-reports the overlap, and the other face, if it does better, is used.
+    // from step to step). A face's manifold is exact when its axis is a separating axis of
+    // the largest separation (within the tie tolerance) and its deepest point is that
+    // separation, i.e. the deepest incident vertex survived clipping. It is not when the other
+    // shape touches near a corner: clipping then cuts the deepest part of the incident edge
+    // away, and the manifold under-reports the overlap (or over-reports the gap).
     let tol = a.tie_tolerance() + b.tie_tolerance();
     let prefer_b = sep_b > sep_a + tol;
+    let sat = sep_a.max(sep_b);
     let via = |use_b: bool| -> Option<(Manifold<S>, S)> {
         let m = if use_b {
             // B's face is the reference: compute in B's frame, then point the normal A → B.
@@ -78,31 +90,130 @@ pub fn collide<S: Scalar>(
         let lost = m.min_separation()? - ((if use_b { sep_b } else { sep_a }) - skins);
         Some((m, lost))
     };
+    let on_sat_axis = |use_b: bool| (if use_b { sep_b } else { sep_a }) >= sat - tol;
     let first = via(prefer_b);
     if let Some((m, lost)) = first {
         if lost <= tol {
             return m;
         }
     }
-    match (first, via(!prefer_b)) {
+    let second = via(!prefer_b);
+    if let Some((m, lost)) = second {
+        if lost <= tol && on_sat_axis(!prefer_b) {
+            return m;
+        }
+    }
+    let nearest = |use_b: bool| {
+        let mut m = if use_b {
+            nearest_incident_vertex(b, face_b, a, d_b, q_ba, xb, margin, false)
+        } else {
+            nearest_incident_vertex(a, face_a, b, d_a, q_ab, xa, margin, true)
+        };
+        if use_b {
+            m.normal = -m.normal;
+        }
+        m
+    };
+    // The separating axis itself, without the hysteresis: within the tie tolerance the other
+    // face's axis can be one along which the shapes only overlap in projection.
+    let axis = || {
+        let use_b = sep_b > sep_a;
+        let mut m = if use_b {
+            axis_vertex(b, face_b, a, d_b, q_ba, xb, margin, false)
+        } else {
+            axis_vertex(a, face_a, b, d_a, q_ab, xa, margin, true)
+        };
+        if use_b {
+            m.normal = -m.normal;
+        }
+        m
+    };
+    if sat > S::ZERO {
+        return corner(
+            [first, second.filter(|_| on_sat_axis(!prefer_b))],
+            [nearest(prefer_b), nearest(!prefer_b)],
+            axis,
+            sat - skins,
+            skins,
+        );
+    }
+    let m = axis();
+    if !m.is_empty() {
+        return m;
+    }
+    // Overlapping near a corner: the face that loses less of the overlap.
+    match (first, second) {
         (Some((m1, l1)), Some((m2, l2))) => return if l2 < l1 { m2 } else { m1 },
         (Some((m, _)), None) | (None, Some((m, _))) => return m,
         (None, None) => {}
     }
     // Neither face clips: the incident edge lies wholly beyond an end of either reference face,
-    // as when two vertices meet, or many-sided polygons meet deep near a corner. Box2D 2.x
-    // reports nothing here and lets the bodies sink through each other; report the incident
-    // vertex nearest to the reference polygon instead.
-    let (reference, face, inc, d, q, x) = if prefer_b {
-        (b, face_b, a, d_b, q_ba, xb)
-    } else {
-        (a, face_a, b, d_a, q_ab, xa)
+    // as when many-sided polygons meet deep near a corner. Box2D 2.x reports nothing here and
+    // lets the bodies sink through each other; report the incident vertex nearest to the
+    // reference polygon instead.
+    nearest(prefer_b)
+}
+
+/// Below this distance between two vertices the direction from one to the other is left to
+/// rounding (in `Fx`, vertex positions carry ~10⁻⁹ of error), and the separating axis is the
+/// normal instead.
+fn vertex_direction_floor<S: Scalar>() -> S {
+    S::from_ratio(1, 1 << 20)
+}
+
+/// The manifold of two polygons that are apart (or just touching) with no exact face
+/// manifold: the closest features are two vertices (a vertex facing a face would have given an
+/// exact face manifold). The truth is then the distance between the two vertices, along the
+/// line joining them: the candidates are each shape's incident vertices against the other
+/// polygon (`nearest`, true distances) and the inexact face manifolds on the separating axis
+/// (whose clipped points are on the incident edge, so their separations are true distances of
+/// those points, never below the closest distance); the smallest wins, and none may be deeper
+/// than the separating axis's separation `lower_bound` (a lower bound of the distance). When the two vertices
+/// are closer than [`vertex_direction_floor`] (or coincide, in `Fx`), the direction between
+/// them is rounding noise: `axis` gives the deepest incident vertex along the separating axis.
+///
+/// Found against a brute-force distance in 50-digit arithmetic (issue 15): a hexagon's corner
+/// 4.8·10⁻³ from a 12-gon's was reported 5.5·10⁻³ away with a normal 23° off, and an exact
+/// tip-on-tip touch in `Fx` got a normal along which the shapes overlap by 0.07–0.55 r, or no
+/// contact at all.
+fn corner<S: Scalar>(
+    faces: [Option<(Manifold<S>, S)>; 2],
+    nearest: [Manifold<S>; 2],
+    axis: impl FnOnce() -> Manifold<S>,
+    lower_bound: S,
+    skins: S,
+) -> Manifold<S> {
+    let mut best: Option<(Manifold<S>, S)> = None;
+    let floor = vertex_direction_floor::<S>();
+    let mut consider = |m: Manifold<S>| {
+        if let Some(s) = m.min_separation() {
+            // Deeper than the separating axis allows: a vertex of one shape inside the other
+            // along a face that is not a separating axis (the shapes touch elsewhere).
+            if s < lower_bound - floor {
+                return;
+            }
+            if best.is_none_or(|(_, b)| s < b) {
+                best = Some((m, s));
+            }
+        }
     };
-    let mut m = nearest_incident_vertex(reference, face, inc, d, q, x, margin, !prefer_b);
-    if prefer_b {
-        m.normal = -m.normal;
+    // The face manifolds first: on a tie they are kept (two points, not one).
+    faces.into_iter().flatten().for_each(|(m, _)| consider(m));
+    nearest.into_iter().for_each(&mut consider);
+    match best {
+        Some((m, s)) if m.count > 1 || s + skins >= floor => m,
+        // The two vertices closer than the floor: their direction is noise.
+        Some((b, _)) => {
+            let m = axis();
+            if m.is_empty() { b } else { m }
+        }
+        // Coincident vertices (no direction at all), or the separating axis within the floor:
+        // the vertices are then within twice the floor (every polygon's corner normal cone is
+        // narrower than 120°, so the axis is within 60° of the vertex-to-vertex line).
+        None if lower_bound + skins < floor => axis(),
+        // Every vertex beyond the margin.
+        None => Manifold::empty(),
     }
-    m
 }
 
 /// The face `k` of `p` maximising the separation of `o` along `n_k`, and that separation
@@ -249,6 +360,39 @@ fn nearest_incident_vertex<S: Scalar>(
             id,
         });
     }
+    m
+}
+
+/// The incident vertex deepest along face `k` of `reference` (the separating axis), as a
+/// one-point manifold with the face normal, or empty beyond the margin.
+#[allow(clippy::too_many_arguments)]
+fn axis_vertex<S: Scalar>(
+    reference: &Shape<S>,
+    k: usize,
+    inc: &Shape<S>,
+    d: Vec2<S>,
+    q: Rot<S>,
+    x_ref: &Pose<S>,
+    margin: S,
+    ref_is_a: bool,
+) -> Manifold<S> {
+    let n = reference.normals()[k];
+    let [e0, e1] = incident_edge(reference, k, inc, d, q).1;
+    let (u, w, vi) = if e1.1 < e0.1 { e1 } else { e0 };
+    let mut m = Manifold::empty();
+    m.normal = x_ref.q.apply(n);
+    push_point(
+        &mut m,
+        reference,
+        inc,
+        n.perp(),
+        n,
+        u,
+        w,
+        FeatureId::vertex(ref_is_a, vi),
+        x_ref,
+        margin,
+    );
     m
 }
 
