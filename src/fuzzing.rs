@@ -66,6 +66,7 @@ pub fn check_sat(data: &[u8]) -> Result<(), String> {
     let (sa, xa, sb, xb, margin) = decode_sat(data);
     let m = collide::collide(&sa, &xa, &sb, &xb, margin);
     check_manifold(&m, &sa, &xa, &sb, &xb, margin)?;
+    truth::check(&m, &sa, &xa, &sb, &xb, margin)?;
     let r = collide::collide(&sb, &xb, &sa, &xa, margin);
     check_manifold(&r, &sb, &xb, &sa, &xa, margin)?;
     // Two identical shapes at the identical pose have no "from A to B"; any normal is right
@@ -138,4 +139,198 @@ fn check_manifold(
         }
     }
     Ok(())
+}
+
+/// What a manifold means, against an independent brute force in f64 (every edge against every
+/// vertex; nothing shared with `collide` but the vertex tables): the properties of
+/// `tests/manifold_props.rs` (issue 15), with the same tolerances.
+#[allow(clippy::float_arithmetic)]
+mod truth {
+    use crate::collide::{Manifold, Pose};
+    use crate::num::{Fx, Scalar};
+    use crate::shape::Shape;
+
+    type P = (f64, f64);
+
+    enum Geo {
+        Poly { verts: Vec<P>, skin: f64 },
+        Disk { c: P, r: f64 },
+    }
+
+    fn geo(s: &Shape<Fx>, x: &Pose<Fx>) -> Geo {
+        let p = (x.p.x.to_f64(), x.p.y.to_f64());
+        if s.is_disk() {
+            return Geo::Disk {
+                c: p,
+                r: s.radius().to_f64(),
+            };
+        }
+        let (c, sn) = (x.q.c.to_f64(), x.q.s.to_f64());
+        let m = (c * c + sn * sn).sqrt();
+        let (c, sn) = (c / m, sn / m);
+        let verts = s
+            .vertices()
+            .iter()
+            .map(|v| {
+                let (vx, vy) = (v.x.to_f64(), v.y.to_f64());
+                (p.0 + c * vx - sn * vy, p.1 + sn * vx + c * vy)
+            })
+            .collect();
+        Geo::Poly {
+            verts,
+            skin: s.skin().to_f64(),
+        }
+    }
+
+    fn sub(a: P, b: P) -> P {
+        (a.0 - b.0, a.1 - b.1)
+    }
+    fn dot(a: P, b: P) -> f64 {
+        a.0 * b.0 + a.1 * b.1
+    }
+    fn len(a: P) -> f64 {
+        dot(a, a).sqrt()
+    }
+    fn point_segment(p: P, a: P, b: P) -> f64 {
+        let ab = sub(b, a);
+        let t = (dot(sub(p, a), ab) / dot(ab, ab)).clamp(0.0, 1.0);
+        len(sub(p, (a.0 + t * ab.0, a.1 + t * ab.1)))
+    }
+    fn sat_axis_max(p: &[P], o: &[P]) -> f64 {
+        let n = p.len();
+        (0..n)
+            .map(|i| {
+                let (a, b) = (p[i], p[(i + 1) % n]);
+                let e = sub(b, a);
+                let l = len(e);
+                let nrm = (e.1 / l, -e.0 / l);
+                o.iter()
+                    .map(|v| dot(sub(*v, a), nrm))
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+    fn dist_to_poly(c: P, verts: &[P]) -> f64 {
+        let inside = sat_axis_max(verts, &[c]);
+        if inside <= 0.0 {
+            return inside;
+        }
+        let n = verts.len();
+        (0..n)
+            .map(|i| point_segment(c, verts[i], verts[(i + 1) % n]))
+            .fold(f64::INFINITY, f64::min)
+    }
+    /// Signed surface distance, skins included.
+    fn signed_distance(a: &Geo, b: &Geo) -> f64 {
+        match (a, b) {
+            (Geo::Disk { c: ca, r: ra }, Geo::Disk { c: cb, r: rb }) => {
+                len(sub(*cb, *ca)) - ra - rb
+            }
+            (Geo::Poly { verts, skin }, Geo::Disk { c, r })
+            | (Geo::Disk { c, r }, Geo::Poly { verts, skin }) => dist_to_poly(*c, verts) - r - skin,
+            (
+                Geo::Poly {
+                    verts: va,
+                    skin: sa,
+                },
+                Geo::Poly {
+                    verts: vb,
+                    skin: sb,
+                },
+            ) => {
+                let sep = sat_axis_max(va, vb).max(sat_axis_max(vb, va));
+                let core = if sep <= 0.0 {
+                    sep
+                } else {
+                    let mut d = f64::INFINITY;
+                    for (p, q) in [(va, vb), (vb, va)] {
+                        for v in q.iter() {
+                            for i in 0..p.len() {
+                                d = d.min(point_segment(*v, p[i], p[(i + 1) % p.len()]));
+                            }
+                        }
+                    }
+                    d
+                };
+                core - sa - sb
+            }
+        }
+    }
+    fn support_gap(a: &Geo, b: &Geo, n: P) -> f64 {
+        let hi = |g: &Geo, u: P| match g {
+            Geo::Poly { verts, skin } => {
+                verts
+                    .iter()
+                    .map(|p| dot(*p, u))
+                    .fold(f64::NEG_INFINITY, f64::max)
+                    + skin
+            }
+            Geo::Disk { c, r } => dot(*c, u) + r,
+        };
+        -hi(b, (-n.0, -n.1)) - hi(a, n)
+    }
+    /// The shortest vertex–vertex (or vertex–disk-centre) distance, and the smaller radius.
+    fn conditioning_length(a: &Geo, b: &Geo, small: f64) -> f64 {
+        let mut l = small;
+        let pts = |g: &Geo| match g {
+            Geo::Poly { verts, .. } => verts.clone(),
+            Geo::Disk { c, .. } => vec![*c],
+        };
+        for p in &pts(a) {
+            for q in &pts(b) {
+                l = l.min(len(sub(*p, *q)));
+            }
+        }
+        l
+    }
+
+    pub(super) fn check(
+        m: &Manifold<Fx>,
+        sa: &Shape<Fx>,
+        xa: &Pose<Fx>,
+        sb: &Shape<Fx>,
+        xb: &Pose<Fx>,
+        margin: Fx,
+    ) -> Result<(), String> {
+        let (ga, gb) = (geo(sa, xa), geo(sb, xb));
+        let truth = signed_distance(&ga, &gb);
+        let (ra, rb) = (sa.radius().to_f64(), sb.radius().to_f64());
+        let (scale, small) = (ra.max(rb), ra.min(rb));
+        let tol = 1e-7 * scale + 1e-7;
+        let margin = margin.to_f64();
+        if truth > margin + tol && !m.is_empty() {
+            return Err(format!(
+                "surfaces {truth} apart (margin {margin}) but a contact: {m:?}"
+            ));
+        }
+        let Some(deepest) = m.min_separation().map(|s| s.to_f64()) else {
+            return Ok(());
+        };
+        // Normal validity for separated pairs and overlaps up to a tenth of the smaller radius.
+        if truth < -0.1 * small {
+            return Ok(());
+        }
+        let tie = (sa.tie_tolerance() + sb.tie_tolerance()).to_f64();
+        let floor = 1.0 / (1u64 << 20) as f64;
+        let t = tol
+            + tie
+            + if truth.abs() < floor {
+                truth.abs()
+            } else {
+                0.0
+            };
+        let theta = 4e-9 * scale.max(1.0) / conditioning_length(&ga, &gb, small);
+        let along = support_gap(&ga, &gb, (m.normal.x.to_f64(), m.normal.y.to_f64()));
+        if (deepest - truth).abs() > t {
+            return Err(format!(
+                "deepest separation {deepest}, signed distance {truth}: {m:?}"
+            ));
+        }
+        if (along - deepest).abs() > t + 2.0 * scale * theta {
+            return Err(format!(
+                "support gap along the normal {along}, deepest separation {deepest} (truth {truth}): {m:?}"
+            ));
+        }
+        Ok(())
+    }
 }

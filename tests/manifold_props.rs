@@ -795,7 +795,7 @@ proptest! {
     fn along_the_normal_the_gap_is_the_reported_separation_and_the_truth(c in adversarial_case()) {
         let m = manifold(&c);
         let tie = (c.a.tie_tolerance() + c.b.tie_tolerance()).to_f64();
-        prop_assume!(!m.is_empty() && !near_discontinuity(&c));
+        prop_assume!(!m.is_empty());
         let (ga, gb) = (geo(&c.a, &c.xa), geo(&c.b, &c.xb));
         let truth = truth(&c);
         let small = c.a.radius().to_f64().min(c.b.radius().to_f64());
@@ -816,7 +816,7 @@ proptest! {
     fn a_separated_pairs_gap_is_the_true_distance(c in adversarial_case_with_margin()) {
         let m = manifold(&c);
         let truth = truth(&c);
-        prop_assume!(!m.is_empty() && truth > 0.0 && !near_discontinuity(&c));
+        prop_assume!(!m.is_empty() && truth > 0.0);
         let t = tol(&c) + if truth < VERTEX_DIRECTION_FLOOR { truth } else { 0.0 };
         let deepest = m.min_separation().unwrap().to_f64();
         let tie = (c.a.tie_tolerance() + c.b.tie_tolerance()).to_f64();

@@ -137,21 +137,10 @@ pub fn collide<S: Scalar>(
             skins,
         );
     }
-    let m = axis();
-    if !m.is_empty() {
-        return m;
-    }
-    // Overlapping near a corner: the face that loses less of the overlap.
-    match (first, second) {
-        (Some((m1, l1)), Some((m2, l2))) => return if l2 < l1 { m2 } else { m1 },
-        (Some((m, _)), None) | (None, Some((m, _))) => return m,
-        (None, None) => {}
-    }
-    // Neither face clips: the incident edge lies wholly beyond an end of either reference face,
-    // as when many-sided polygons meet deep near a corner. Box2D 2.x reports nothing here and
-    // lets the bodies sink through each other; report the incident vertex nearest to the
-    // reference polygon instead.
-    nearest(prefer_b)
+    // Touching or overlapping near a corner. Empty only when the deepest vertex lies a few
+    // ulps beyond a margin of 0: the shapes then touch within rounding, and any face manifold
+    // left would carry a normal along which they overlap.
+    axis()
 }
 
 /// Below this distance between two vertices the direction from one to the other is left to
