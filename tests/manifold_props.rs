@@ -1194,3 +1194,135 @@ fn place_adversary(a: &Shape<Fx>, xa: &Pose<Fx>, b: &Shape<Fx>, adv: &Adversary)
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// A second, independent oracle: parry2d-f64 (GJK for distances, EPA for penetrations; shares
+// nothing with polytap or with the brute force above).
+
+/// The cores of a case as parry shapes, positioned relative to A's centre (parry works in
+/// f64 at whatever scale it is given; the relative frame keeps |x| ~ 10⁶ cases as accurate as
+/// the others, and neither truth depends on the frame).
+fn parry_core_distance(c: &Case) -> f64 {
+    use parry2d_f64::math::{Pose as PPose, Vector};
+    use parry2d_f64::shape::{Ball, ConvexPolygon, SharedShape};
+    let origin = (c.xa.p.x.to_f64(), c.xa.p.y.to_f64());
+    let shape = |g: &Geo| -> (PPose, SharedShape) {
+        match g {
+            Geo::Disk { c, r } => (
+                PPose::translation(c.0 - origin.0, c.1 - origin.1),
+                SharedShape::new(Ball::new(*r)),
+            ),
+            Geo::Poly { verts, .. } => {
+                let pts = verts
+                    .iter()
+                    .map(|p| Vector::new(p.0 - origin.0, p.1 - origin.1))
+                    .collect();
+                let poly = ConvexPolygon::from_convex_polyline_unmodified(pts)
+                    .expect("a regular polygon is a convex polyline");
+                (PPose::identity(), SharedShape::new(poly))
+            }
+        }
+    };
+    let (ga, gb) = (geo(&c.a, &c.xa), geo(&c.b, &c.xb));
+    let ((pa, sa), (pb, sb)) = (shape(&ga), shape(&gb));
+    let reach = (c.a.bounding_radius() + c.b.bounding_radius()).to_f64();
+    parry2d_f64::query::contact(&pa, sa.as_ref(), &pb, sb.as_ref(), reach)
+        .expect("parry supports polygon and ball pairs")
+        .map_or(f64::INFINITY, |k| k.dist)
+}
+
+/// The survey's cases: uniform and adversarial draws, deterministic (proptest's fixed-seed
+/// runner), 10 000 of each.
+fn survey_cases() -> Vec<Case> {
+    use proptest::strategy::ValueTree;
+    use proptest::test_runner::TestRunner;
+    let mut runner = TestRunner::deterministic();
+    let mut out = Vec::new();
+    for _ in 0..10_000 {
+        out.push(case().new_tree(&mut runner).unwrap().current());
+        out.push(adversarial_case().new_tree(&mut runner).unwrap().current());
+    }
+    out
+}
+
+/// The parry cross-check. Over the survey's pairs that polytap treats as touching (core
+/// distance from −`SHALLOW`·r to the margin plus both skins), the three answers — polytap's
+/// deepest separation, the brute force, parry's `contact` — are compared, and tallied by the
+/// larger vertex count (`--nocapture` prints the table). What must hold:
+/// 1. polytap and the brute force agree everywhere (properties (a)/(b) state it with their
+///    tolerances; here: `tol` + tie tolerance + the vertex-direction floor);
+/// 2. wherever parry returns a distance, it is the brute force's (so where polytap and parry
+///    differ, the brute force sides with polytap);
+/// 3. parry returns no contact only for pairs within `PARRY_TOUCH`·r of touching (measured:
+///    89 of 9 168 pairs, in every N band but two disks, the deepest −1.2·10⁻⁵ at r = 2.7):
+///    GJK/EPA leave an exact or near-exact touch undecided, where the brute force is the truth.
+#[test]
+fn parry_cross_checks_the_brute_force_and_the_manifolds() {
+    const PARRY_TOUCH: f64 = 1e-5;
+    // [pairs, parry gave a distance, parry gave none, worst |parry − brute| / r]
+    let mut rows: std::collections::BTreeMap<usize, [f64; 4]> = Default::default();
+    let mut checked = 0;
+    for c in survey_cases() {
+        let (ga, gb) = (geo(&c.a, &c.xa), geo(&c.b, &c.xb));
+        let skins = skin(&ga) + skin(&gb);
+        let core = core_signed_distance(&ga, &gb);
+        let small = c.a.radius().to_f64().min(c.b.radius().to_f64());
+        if core < -SHALLOW * small || core > c.margin.to_f64() + skins {
+            continue;
+        }
+        let m = manifold(&c);
+        if m.is_empty() {
+            // Within the margin only by rounding: (a)/(b) and the margin contract cover it.
+            continue;
+        }
+        checked += 1;
+        let ours = m.min_separation().unwrap().to_f64() + skins;
+        let parry = parry_core_distance(&c);
+        let t = tol(&c)
+            + if core.abs() < VERTEX_DIRECTION_FLOOR {
+                core.abs()
+            } else {
+                0.0
+            };
+        let tie = (c.a.tie_tolerance() + c.b.tie_tolerance()).to_f64();
+        assert!(
+            (ours - core).abs() <= t + tie,
+            "polytap {ours} but the brute force {core}: {c:?}"
+        );
+        let bucket = match c.a.sides().max(c.b.sides()) {
+            0 => 0,
+            3..=8 => 8,
+            9..=16 => 16,
+            17..=32 => 32,
+            _ => 64,
+        };
+        let row = rows.entry(bucket).or_default();
+        row[0] += 1.0;
+        let scale = scale_of(&c);
+        if parry.is_finite() {
+            row[1] += 1.0;
+            assert!(
+                (parry - core).abs() <= t + 1e-9 * scale,
+                "parry {parry} but the brute force {core} (polytap {ours}): {c:?}"
+            );
+            row[3] = row[3].max((parry - core).abs() / scale);
+        } else {
+            row[2] += 1.0;
+            assert!(
+                core.abs() <= PARRY_TOUCH * scale,
+                "parry finds no contact but the brute force {core} (polytap {ours}): {c:?}"
+            );
+        }
+    }
+    println!("parry cross-check: {checked} touching pairs of 20 000 drawn");
+    println!(
+        "| larger N (0 = two disks) | pairs | parry's distance | parry: none | worst |parry − brute| / r |"
+    );
+    for (k, r) in &rows {
+        println!("| ≤ {k} | {} | {} | {} | {:.1e} |", r[0], r[1], r[2], r[3]);
+    }
+    assert!(
+        checked >= 5_000,
+        "the survey reached only {checked} touching pairs"
+    );
+}
