@@ -127,8 +127,16 @@ fn check_manifold(
         }
         for (s, x) in [(sa, xa), (sb, xb)] {
             // The point is midway between the surfaces: within |separation| of each (plus
-            // rounding) beyond the bounding circle.
-            let reach = s.bounding_radius() + p.separation.abs() + Fx::from_bits(64);
+            // rounding) beyond the bounding circle. The rounding grows with the pair's size:
+            // the point is placed from one shape along a normal whose length is 1 only to
+            // ~5·10⁻⁹ (the unit check above), so its distance from the other centre, up to
+            // R_A + R_B away, carries (R_A + R_B)·5·10⁻⁹ (crash `fce779bf…`: a disk of
+            // radius 512, the point 1.4·10⁻⁷ beyond a 64-ulp allowance).
+            let size = sa.bounding_radius() + sb.bounding_radius();
+            let reach = s.bounding_radius()
+                + p.separation.abs()
+                + Fx::from_bits(64)
+                + size * Fx::from_ratio(1, 100_000_000);
             let d = p.point - x.p;
             if d.max_abs() > reach {
                 return Err(format!(
