@@ -1326,3 +1326,63 @@ fn parry_cross_checks_the_brute_force_and_the_manifolds() {
         "the survey reached only {checked} touching pairs"
     );
 }
+
+/// Tip on tip inside the skins: two rounded triangles (r = 1, skin 0.01) of the soft step's
+/// settled pile in `benches/engine.rs` (bodies 291 and 421, the poses after steps 29 995 …
+/// 29 999 of the pile that never came to rest). Their nearest features are one vertex pair,
+/// found from either shape with the same distance up to rounding; the choice between the two
+/// answers was made by the last bit, so the feature id (vertex 0 of A, vertex 1 of B) flipped
+/// every 2–3 steps and the warm start was lost each time. One id over the five poses.
+#[test]
+fn a_tip_on_tip_contact_keeps_its_feature_id_as_the_pair_rocks() {
+    let s = Shape::<Fx>::polygon(3, Fx::ONE, fx(0.01)).unwrap();
+    let pose = |b: [i64; 4]| {
+        Pose::new(
+            Vec2::new(Fx::from_bits(b[0]), Fx::from_bits(b[1])),
+            Rot {
+                c: Fx::from_bits(b[2]),
+                s: Fx::from_bits(b[3]),
+            },
+        )
+    };
+    let poses: [([i64; 4], [i64; 4]); 5] = [
+        (
+            [76052921809, 63941998892, -213213877, -4289671774],
+            [76472511442, 71431152919, -233955510, -4288590550],
+        ),
+        (
+            [76052980106, 63941960099, -212517516, -4289706329],
+            [76471999355, 71430981302, -233888763, -4288594191],
+        ),
+        (
+            [76053415233, 63942318035, -212197116, -4289722190],
+            [76472293721, 71431368738, -233925804, -4288592170],
+        ),
+        (
+            [76053762652, 63942705655, -211975694, -4289733137],
+            [76472741309, 71431756875, -233952851, -4288590695],
+        ),
+        (
+            [76053949524, 63942765427, -212188221, -4289722630],
+            [76473047449, 71431989452, -233994544, -4288588420],
+        ),
+    ];
+    for margin in [0.0, 0.02] {
+        let mut ids = std::collections::BTreeSet::new();
+        for (a, b) in poses {
+            let m = collide::collide(&s, &pose(a), &s, &pose(b), fx(margin));
+            assert_eq!(m.count, 1, "one point tip on tip: {m:?}");
+            let sep = m.min_separation().unwrap().to_f64();
+            assert!(
+                (-0.0019..-0.0017).contains(&sep),
+                "overlap of the skins ≈ 0.0018, got {sep}"
+            );
+            ids.insert(m.points()[0].id);
+        }
+        assert_eq!(
+            ids.len(),
+            1,
+            "feature ids {ids:?} over five steps of one resting contact"
+        );
+    }
+}

@@ -26,7 +26,8 @@ use crate::shape::Shape;
 /// otherwise (a corner: the deepest part of the incident edge lies beyond a face end)
 ///   apart (sat > 0):  the closest features are two vertices: the smallest true distance of
 ///                     the incident vertices to the other polygon (or of the inexact face's
-///                     clipped points), never below sat; two vertices closer than 2⁻²⁰, or
+///                     clipped points), never below sat, the first kept unless a later
+///                     one is nearer by tol/16; two vertices closer than 2⁻²⁰, or
 ///                     coincident, have no direction: the separating axis instead (`corner`)
 ///   touching/overlapping: the deepest incident vertex along the separating axis (no
 ///                     hysteresis): depth = the penetration depth (`axis_vertex`)
@@ -135,6 +136,7 @@ pub fn collide<S: Scalar>(
             axis,
             sat - skins,
             skins,
+            tol * S::from_ratio(1, 16),
         );
     }
     // Touching or overlapping near a corner. Empty only when the deepest vertex lies a few
@@ -157,7 +159,8 @@ fn vertex_direction_floor<S: Scalar>() -> S {
 /// polygon (`nearest`, true distances) and the inexact face manifolds on the separating axis
 /// (whose clipped points are on the incident edge, so their separations are true distances of
 /// those points, never below the closest distance); the smallest wins, and none may be deeper
-/// than the separating axis's separation `lower_bound` (a lower bound of the distance). When the two vertices
+/// than the separating axis's separation `lower_bound` (a lower bound of the distance); a later
+/// candidate replaces an earlier one only when nearer by `keep`. When the two vertices
 /// are closer than [`vertex_direction_floor`] (or coincide, in `Fx`), the direction between
 /// them is rounding noise: `axis` gives the deepest incident vertex along the separating axis.
 ///
@@ -171,6 +174,7 @@ fn corner<S: Scalar>(
     axis: impl FnOnce() -> Manifold<S>,
     lower_bound: S,
     skins: S,
+    keep: S,
 ) -> Manifold<S> {
     let mut best: Option<(Manifold<S>, S)> = None;
     let floor = vertex_direction_floor::<S>();
@@ -181,7 +185,11 @@ fn corner<S: Scalar>(
             if s < lower_bound - floor {
                 return;
             }
-            if best.is_none_or(|(_, b)| s < b) {
+            // A later candidate must be nearer by `keep`: two candidates are often one vertex
+            // pair seen from either shape (tip on tip), equal up to rounding, and a choice
+            // made by the last ulp would flip the feature id, and drop the warm start, from
+            // step to step (the soft step's triangle pile rocked for 30 000 steps).
+            if best.is_none_or(|(_, b)| s < b - keep) {
                 best = Some((m, s));
             }
         }
