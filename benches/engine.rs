@@ -1,8 +1,8 @@
 //! Criterion benches of the engine, on the scenes the tests use (`polytap::scenes`):
-//! collide per shape pair, one world step of a settled 500-particle pile (N = 3, 6, 14, 20 and
-//! disks, in `Fx` and f64, with each solver: `fixed`/`f64` the paper's Box2D 2.x, `*_soft` the
-//! soft step; sleeping off), and one complete tap of 500 pentagons at Γ = 2 and Γ = 10 with
-//! each solver.
+//! collide per shape pair (random touching directions; resting-like face-to-face pairs), one
+//! world step of a settled 500-particle pile (N = 3, 6, 14, 20 and disks, in `Fx` and f64,
+//! with each solver: `fixed`/`f64` the paper's Box2D 2.x, `*_soft` the soft step; sleeping
+//! off), and one complete tap of 500 pentagons at Γ = 2 and Γ = 10 with each solver.
 //!
 //! `cargo bench --bench engine`; results and how to read them: docs/performance.md.
 
@@ -103,6 +103,81 @@ fn collide_pairs(c: &mut Criterion) {
     g.finish();
 }
 
+/// 64 resting-like configurations: a face of B against a face of A, anti-parallel up to a
+/// twist of ±0.03 rad, overlapping by up to 0.006 or apart by up to 0.002, slid along the face
+/// by up to 0.3 of its length — what a settled pile's narrow phase mostly sees. For a disk B
+/// (or A) the same gaps along a random direction. The inputs do not depend on the engine, so
+/// two builds compare on the same pairs.
+fn face_to_face(a: &Shape<Fx>, b: &Shape<Fx>) -> Vec<(Pose<Fx>, Pose<Fx>)> {
+    let mut rng = Pcg32::new(11, 5);
+    (0..64)
+        .map(|_| {
+            let qa = Rot::from_turn_bits(rng.next_u64());
+            let xa = Pose::new(Vec2::new(Fx::from_num(10), Fx::from_num(10)), qa);
+            let gap = rng.uniform(Fx::from_num(-0.006), Fx::from_num(0.002));
+            let twist = Rot::from_angle(rng.uniform(Fx::from_num(-0.03), Fx::from_num(0.03)));
+            let slide = rng.uniform(Fx::from_num(-0.3), Fx::from_num(0.3));
+            let (n, ha) = if a.is_disk() {
+                (
+                    Rot::<Fx>::from_turn_bits(rng.next_u64()).x_axis(),
+                    a.radius(),
+                )
+            } else {
+                let k = (rng.next_u64() % a.sides() as u64) as usize;
+                (qa.apply(a.normals()[k]), a.inradius())
+            };
+            let t = Vec2::new(-n.y, n.x);
+            let (qb, hb) = if b.is_disk() {
+                (Rot::from_turn_bits(rng.next_u64()), b.radius())
+            } else {
+                let j = (rng.next_u64() % b.sides() as u64) as usize;
+                let nb = b.normals()[j];
+                let target = Rot { c: -n.x, s: -n.y };
+                let face = Rot { c: nb.x, s: nb.y };
+                let q = target.compose(face.inverse()).compose(twist);
+                (q, b.inradius())
+            };
+            let along = if a.is_disk() {
+                Fx::ZERO
+            } else {
+                a.half_side() + a.half_side()
+            };
+            let reach = ha + hb + a.skin() + b.skin() + gap;
+            let p = xa.p + n.scale(reach) + t.scale(slide * along);
+            (xa, Pose::new(p, qb))
+        })
+        .collect()
+}
+
+/// The narrow phase on [`face_to_face`] pairs (`collide_faces/*`); `disk/disk` runs code that
+/// no polygon change touches, a control for two builds' timing drift.
+fn collide_faces(c: &mut Criterion) {
+    let mut g = c.benchmark_group("collide_faces");
+    let margin = Fx::from_num(0.01);
+    let shape = |k| paper_shape::<Fx>(k).unwrap();
+    for (k, name) in SHAPES {
+        let s = shape(k);
+        let cases = face_to_face(&s, &s);
+        let touching = cases
+            .iter()
+            .filter(|(xa, xb)| !collide::collide(&s, xa, &s, xb, margin).is_empty())
+            .count();
+        assert_eq!(
+            touching, 64,
+            "every face-to-face case is a contact ({name})"
+        );
+        g.bench_function(BenchmarkId::from_parameter(name), |bench| {
+            let mut i = 0;
+            bench.iter(|| {
+                let (xa, xb) = &cases[i & 63];
+                i += 1;
+                black_box(collide::collide(&s, xa, &s, xb, margin))
+            })
+        });
+    }
+    g.finish();
+}
+
 /// A settled 500-particle pile of `k` with the paper's settings, or the soft step; with
 /// sleeping off, so that a step of the resting pile does the work of one (a sleeping pile's
 /// step changes nothing and costs nothing).
@@ -113,7 +188,10 @@ fn settled<S: Scalar>(k: ShapeKind, soft: bool) -> World<S> {
         cfg.solver = cfg.solver.soft_step();
     }
     let mut w = loose_column(cfg, paper_shape::<S>(k).unwrap(), 500, 1).unwrap();
-    settle(&mut w, 30_000).unwrap().expect("the pile settles");
+    let kind = if soft { "soft step" } else { "2.x" };
+    settle(&mut w, 30_000)
+        .unwrap()
+        .unwrap_or_else(|| panic!("the {k:?} pile ({}, {kind}) settles", S::NAME));
     w
 }
 
@@ -173,5 +251,5 @@ fn one_tap(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, collide_pairs, world_step, one_tap);
+criterion_group!(benches, collide_pairs, collide_faces, world_step, one_tap);
 criterion_main!(benches);
