@@ -76,16 +76,20 @@ pub fn collide<S: Scalar>(
     let tol = a.tie_tolerance() + b.tie_tolerance();
     let prefer_b = sep_b > sep_a + tol;
     let sat = sep_a.max(sep_b);
-    let via = |use_b: bool| -> Option<(Manifold<S>, S)> {
-        let m = if use_b {
-            // B's face is the reference: compute in B's frame, then point the normal A → B.
-            clip(b, face_b, a, d_b, q_ba, xb, margin, false).map(|mut m| {
+    // A reference-face routine run on A's face, or on B's (in B's frame, then the normal
+    // turned to point A → B).
+    let on_face = |use_b: bool, routine: ReferenceRoutine<S>| {
+        if use_b {
+            routine(b, face_b, a, d_b, q_ba, xb, margin, false).map(|mut m| {
                 m.normal = -m.normal;
                 m
-            })?
+            })
         } else {
-            clip(a, face_a, b, d_a, q_ab, xa, margin, true)?
-        };
+            routine(a, face_a, b, d_a, q_ab, xa, margin, true)
+        }
+    };
+    let via = |use_b: bool| -> Option<(Manifold<S>, S)> {
+        let m = on_face(use_b, clip)?;
         // How much shallower the manifold is than its axis's separation (0 when the deepest
         // incident vertex survived clipping).
         let lost = m.min_separation()? - ((if use_b { sep_b } else { sep_a }) - skins);
@@ -105,29 +109,18 @@ pub fn collide<S: Scalar>(
         }
     }
     let nearest = |use_b: bool| {
-        let mut m = if use_b {
-            nearest_incident_vertex(b, face_b, a, d_b, q_ba, xb, margin, false)
-        } else {
-            nearest_incident_vertex(a, face_a, b, d_a, q_ab, xa, margin, true)
-        };
-        if use_b {
-            m.normal = -m.normal;
-        }
-        m
+        on_face(use_b, |r, k, i, d, q, x, margin, ref_is_a| {
+            Some(nearest_incident_vertex(r, k, i, d, q, x, margin, ref_is_a))
+        })
+        .unwrap_or_else(Manifold::empty)
     };
     // The separating axis itself, without the hysteresis: within the tie tolerance the other
     // face's axis can be one along which the shapes only overlap in projection.
     let axis = || {
-        let use_b = sep_b > sep_a;
-        let mut m = if use_b {
-            axis_vertex(b, face_b, a, d_b, q_ba, xb, margin, false)
-        } else {
-            axis_vertex(a, face_a, b, d_a, q_ab, xa, margin, true)
-        };
-        if use_b {
-            m.normal = -m.normal;
-        }
-        m
+        on_face(sep_b > sep_a, |r, k, i, d, q, x, margin, ref_is_a| {
+            Some(axis_vertex(r, k, i, d, q, x, margin, ref_is_a))
+        })
+        .unwrap_or_else(Manifold::empty)
     };
     if sat > S::ZERO {
         return corner(
@@ -144,6 +137,12 @@ pub fn collide<S: Scalar>(
     // left would carry a normal along which they overlap.
     axis()
 }
+
+/// The shape every reference-face routine has (`clip`, `nearest_incident_vertex`,
+/// `axis_vertex`): reference polygon, its face, the other polygon, that polygon's centre and
+/// rotation in the reference frame, the reference pose, the margin, whether the reference is A.
+type ReferenceRoutine<S> =
+    fn(&Shape<S>, usize, &Shape<S>, Vec2<S>, Rot<S>, &Pose<S>, S, bool) -> Option<Manifold<S>>;
 
 /// Below this distance between two vertices the direction from one to the other is left to
 /// rounding (in `Fx`, vertex positions carry ~10⁻⁹ of error), and the separating axis is the
