@@ -1,14 +1,15 @@
-//! A contact: one touching pair (particle–particle or particle–wall) with its manifold points,
-//! the impulses accumulated on each point (the warm-start cache), and the per-step solver data
-//! derived from them. The list of contacts is kept sorted by key `(a, other)`; each step's new
-//! list is matched against the previous one by a merge of the two sorted lists (no hashing),
-//! and impulses carry over for every point whose feature id persists — or, for a deeply
+//! The contact cache: one entry per touching pair (particle–particle or particle–wall) with
+//! this step's manifold (normal, points, separations) and the impulses accumulated on each
+//! point (the warm start). The list is kept sorted by key `(a, other)`; each step's new list is
+//! matched against the previous one by a merge of the two sorted lists (no hashing), and
+//! impulses carry over for every point whose feature id persists — or, for a deeply
 //! overlapping pair none of whose ids persists, as the old points' total shared evenly
 //! (`Contact::inherit` says why).
 //!
 //! Only the key, the point ids and the two impulses per point shape the future (everything
 //! else is recomputed from positions at the start of each step); they are what the state hash
-//! and the checkpoint record.
+//! and the checkpoint record. What the solvers derive from an entry for one step (anchors,
+//! effective masses, biases) is not here: it is `constraint::Prepared`, rebuilt every step.
 
 use crate::collide::{FeatureId, Manifold};
 use crate::num::{Scalar, Vec2};
@@ -24,37 +25,12 @@ pub struct ContactPoint<S> {
     pub id: FeatureId,
     /// Separation at the start of the step (negative = penetration).
     pub separation: S,
+    /// The manifold point in world coordinates, at the start of the step.
+    pub point: Vec2<S>,
     /// Accumulated normal impulse (warm-start cache).
     pub normal_impulse: S,
     /// Accumulated friction impulse (warm-start cache).
     pub tangent_impulse: S,
-    // --- per-step solver data, recomputed in the pre-step ---
-    /// Anchor relative to body A's centre (world orientation).
-    pub r_a: Vec2<S>,
-    /// Anchor relative to body B's centre (or the box's reference point).
-    pub r_b: Vec2<S>,
-    /// `r_a × n`, `r_b × n`: how a spin moves the anchors along the normal.
-    pub rn_a: S,
-    pub rn_b: S,
-    /// Soft step: `n · r_a`, `n · r_b` (with `rn_a`, `rn_b`, a rotated anchor's normal offset in
-    /// two products).
-    pub nr_a: S,
-    pub nr_b: S,
-    /// `r_a × t`, `r_b × t`: the same along the tangent.
-    pub rt_a: S,
-    pub rt_b: S,
-    /// Angular velocity change per unit impulse along n (`i_a·rn_a`, `i_b·rn_b`) and along t.
-    pub wn_a: S,
-    pub wn_b: S,
-    pub wt_a: S,
-    pub wt_b: S,
-    pub normal_mass: S,
-    pub tangent_mass: S,
-    /// Target normal velocity (restitution) or, for a speculative point, the allowed approach.
-    pub velocity_bias: S,
-    /// `separation − n·(r_b − r_a)`: with the bodies' displacements since the start of the
-    /// step, gives the current separation without re-running the narrow phase.
-    pub adjusted_separation: S,
 }
 
 /// A touching pair.
@@ -67,23 +43,10 @@ pub struct Contact<S> {
     /// Index of body B in the solver's arrays (the box, after the particles, for walls).
     pub b: u32,
     pub normal: Vec2<S>,
-    /// Linear velocity change per unit impulse along the normal (`m_a⁻¹·n`, `m_b⁻¹·n`) and
-    /// along the tangent `t = (n.y, −n.x)`.
-    pub n_a: Vec2<S>,
-    pub n_b: Vec2<S>,
-    pub t_a: Vec2<S>,
-    pub t_b: Vec2<S>,
     pub friction: S,
     pub restitution: S,
     pub count: u8,
-    /// Points the velocity solver uses (the block solver may drop a redundant second point).
-    pub solve_count: u8,
     pub points: [ContactPoint<S>; 2],
-    /// Whether the two normal impulses are solved together this step.
-    pub block: bool,
-    /// Block solver: `K = [[k11, k12], [k12, k22]]` and its inverse (row-major).
-    pub k: [S; 3],
-    pub inv_k: [S; 4],
 }
 
 impl<S: Scalar> Contact<S> {
@@ -104,14 +67,12 @@ impl<S: Scalar> Contact<S> {
             friction,
             restitution,
             count: m.count as u8,
-            solve_count: m.count as u8,
             ..Default::default()
         };
         for (p, mp) in c.points.iter_mut().zip(m.points()) {
             p.id = mp.id;
             p.separation = mp.separation;
-            // r_a temporarily holds the world point; the pre-step turns it into an anchor.
-            p.r_a = mp.point;
+            p.point = mp.point;
         }
         c
     }
@@ -215,6 +176,12 @@ mod tests {
             .iter()
             .map(|p| (p.normal_impulse.to_f64(), p.tangent_impulse.to_f64()))
             .collect()
+    }
+
+    #[test]
+    fn an_entry_holds_the_manifold_and_the_impulses_only() {
+        // ARCHITECTURE.md quotes this size (536 bytes with the per-step solver data inside).
+        assert_eq!(core::mem::size_of::<Contact<Fx>>(), 144);
     }
 
     #[test]

@@ -14,6 +14,7 @@ pub mod cli;
 pub mod closed_form;
 pub mod collide;
 pub mod config;
+pub mod constraint;
 pub mod contact;
 pub mod container;
 pub mod estimate;

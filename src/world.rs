@@ -13,9 +13,11 @@
 //! → commit poses → bounds check → rest check
 //! ```
 //!
-//! Both solvers read and write the same persistent contact cache (keys, feature ids, the two
-//! impulses per point: what the state hash and the checkpoint cover) and leave each body's
-//! displacement and rotation for the step in the scratch, which the commit applies.
+//! Both solvers read and write the same persistent contact cache (`contact.rs`: keys, feature
+//! ids, the two impulses per point — what the state hash and the checkpoint cover), derive
+//! this step's constraint data from it (`constraint.rs`: prepared per contact, then batched by
+//! colour), run their passes on one packed record per body, and leave each body's velocity,
+//! displacement and rotation for the step there, which the commit applies.
 //!
 //! At rest the pile is put to sleep, as Box2D 2.x puts an island to sleep (with sleeping on,
 //! the paper preset's default): velocities are zeroed and later steps change nothing until a
@@ -32,12 +34,13 @@
 use crate::broadphase::SweepAndPrune;
 use crate::collide::{self, Pose};
 use crate::config::{ConfigError, SolverKind, WorldConfig};
+use crate::constraint::{Bodies, BodyState, Constraints, Prepared};
 use crate::contact::{self, Contact, WALL_FLOOR};
 use crate::container::{BoxMotion, BoxPhase, Container};
 use crate::num::{Rot, Scalar, Vec2};
 use crate::shape::Shape;
 use crate::soft::{self, SoftStep};
-use crate::solver::{self, Bodies};
+use crate::solver;
 use core::fmt;
 
 /// A particle to create.
@@ -195,11 +198,11 @@ struct Scratch<S: Scalar> {
     sap: SweepAndPrune,
     pairs: Vec<u64>,
     next: Vec<Contact<S>>,
-    dp: Vec<Vec2<S>>,
-    dq: Vec<Rot<S>>,
-    /// Soft step: this step's constraints in solve order, and the bodies' packed state.
-    soft: soft::Constraints<S>,
-    state: Vec<soft::BodyState<S>>,
+    /// This step's constraint data: per contact, then in batches in solve order.
+    prepared: Vec<Prepared<S>>,
+    constraints: Constraints<S>,
+    /// The bodies' packed state for the passes: the particles, the box, one scratch body.
+    state: Vec<BodyState<S>>,
 }
 
 /// The simulated system: particles in a box. See the module docs.
@@ -355,10 +358,11 @@ impl<S: Scalar> World<S> {
             SolverKind::SoftStep => self.solve_soft_step(&motion),
         }
 
-        let sc = &mut self.scratch;
-        for i in 0..n {
-            self.pos[i] += sc.dp[i];
-            self.rot[i] = sc.dq[i].compose(self.rot[i]).renormalized();
+        for (i, s) in self.scratch.state[..n].iter().enumerate() {
+            self.vel[i] = s.v;
+            self.angvel[i] = s.w;
+            self.pos[i] += s.dp;
+            self.rot[i] = s.dq.compose(self.rot[i]).renormalized();
         }
         self.container.apply(&motion, gravity.y, dt);
         self.pos[n] = self.container.reference_point();
@@ -370,8 +374,23 @@ impl<S: Scalar> World<S> {
         Ok(())
     }
 
+    /// The bodies' packed state at the start of the step's passes: velocities, no motion yet;
+    /// the box, then the scratch body that idle lanes and wall contacts' box side write to.
+    fn gather_state(&mut self) {
+        let st = &mut self.scratch.state;
+        st.clear();
+        st.extend((0..=self.n).map(|i| BodyState {
+            v: self.vel[i],
+            w: self.angvel[i],
+            dp: Vec2::ZERO,
+            dq: Rot::IDENTITY,
+        }));
+        st.push(BodyState::default());
+    }
+
     /// Box2D 2.x: gravity, pre-step, warm start, velocity sweeps, integration, position
-    /// sweeps. Leaves each body's displacement and rotation for the step in the scratch.
+    /// sweeps. Leaves each body's velocity, displacement and rotation for the step in the
+    /// scratch state.
     fn solve_box2d_2x(&mut self, motion: &BoxMotion<S>) {
         let n = self.n;
         let params = self.config.solver;
@@ -380,74 +399,73 @@ impl<S: Scalar> World<S> {
         for v in &mut self.vel[..n] {
             *v += gdt;
         }
-        {
-            let mut bodies = Bodies {
-                vel: &mut self.vel,
-                angvel: &mut self.angvel,
-                inv_mass: &self.inv_mass,
-                inv_inertia: &self.inv_inertia,
-            };
-            solver::prestep(&mut self.contacts, &self.pos, &bodies, &params, inv_dt);
-            solver::warm_start(&self.contacts, &mut bodies);
-            for _ in 0..params.velocity_iterations {
-                solver::solve_velocity(&mut self.contacts, &mut bodies);
-            }
+        let bodies = Bodies {
+            vel: &self.vel,
+            angvel: &self.angvel,
+            inv_mass: &self.inv_mass,
+            inv_inertia: &self.inv_inertia,
+        };
+        let sc = &mut self.scratch;
+        solver::prestep(
+            &self.contacts,
+            &mut sc.prepared,
+            &self.pos,
+            &bodies,
+            &params,
+            inv_dt,
+        );
+        sc.constraints.build(&self.contacts, &sc.prepared, n);
+        self.gather_state();
+        let sc = &mut self.scratch;
+        let state = &mut sc.state;
+        sc.constraints.warm_start(state);
+        for _ in 0..params.velocity_iterations {
+            solver::solve_velocity(&mut sc.constraints, state);
         }
 
         // Integrate (symplectic Euler: the new velocities move the bodies).
-        let sc = &mut self.scratch;
-        sc.dp.clear();
-        sc.dq.clear();
         let max_t2 = params.max_translation * params.max_translation;
-        for i in 0..n {
-            let mut v = self.vel[i];
+        for s in &mut state[..n] {
+            let mut v = s.v;
             let d = v.scale(dt);
             if d.max_abs() > params.max_translation || d.length_squared() > max_t2 {
                 // Box2D's b2_maxTranslation clamp (a rare path: one sqrt and division).
                 v = v.scale(params.max_translation.divide(d.length()));
-                self.vel[i] = v;
+                s.v = v;
             }
-            let mut h = self.angvel[i] * dt;
+            let mut h = s.w * dt;
             if h.abs() > params.max_rotation {
                 let lim = if h > S::ZERO {
                     params.max_rotation
                 } else {
                     -params.max_rotation
                 };
-                self.angvel[i] = lim * inv_dt;
+                s.w = lim * inv_dt;
                 h = lim;
             }
-            sc.dp.push(v.scale(dt));
-            sc.dq.push(Rot::from_angle(h));
+            s.dp = v.scale(dt);
+            s.dq = Rot::from_angle(h);
         }
-        sc.dp
-            .push(Vec2::new(S::ZERO, motion.y_end - self.container.y));
-        sc.dq.push(Rot::IDENTITY);
+        state[n].dp = Vec2::new(S::ZERO, motion.y_end - self.container.y);
 
         // Position correction.
         let stop = -(params.linear_slop * S::from_int(3));
         for _ in 0..params.position_iterations {
-            let min_sep = solver::solve_position(
-                &self.contacts,
-                &mut sc.dp,
-                &mut sc.dq,
-                &self.inv_mass,
-                &self.inv_inertia,
-                &params,
-            );
-            for q in &mut sc.dq[..n] {
-                *q = q.renormalized();
+            let min_sep = solver::solve_position(&sc.constraints, state, &params);
+            for s in &mut state[..n] {
+                s.dq = s.dq.renormalized();
             }
             if min_sep >= stop {
                 break;
             }
         }
+        sc.constraints.store_impulses(&mut self.contacts);
     }
 
     /// The soft step (`soft.rs`): pre-step at the step's starting velocities, then per
     /// sub-step gravity, warm start, soft solve, position integration and relax; then
-    /// restitution. Leaves each body's displacement and rotation for the step in the scratch
-    /// (the box's: the planned motion, exactly).
+    /// restitution. Leaves each body's velocity, displacement and rotation for the step in the
+    /// scratch state (the box's: the planned motion, exactly).
     ///
     /// Speeds are capped per sub-step as Box2D v3 caps them: |v| by `max_translation / δt`
     /// (a rare path with one square root and division), |ω| by `max_rotation / δt`.
@@ -461,31 +479,31 @@ impl<S: Scalar> World<S> {
         let max_v2 = max_v * max_v;
         let max_w = params.max_rotation * self.inv_dt;
         let box_dy = motion.velocity * h;
-        let sc = &mut self.scratch;
         let bodies = Bodies {
-            vel: &mut self.vel,
-            angvel: &mut self.angvel,
+            vel: &self.vel,
+            angvel: &self.angvel,
             inv_mass: &self.inv_mass,
             inv_inertia: &self.inv_inertia,
         };
-        soft::prestep(&mut self.contacts, &self.pos, &bodies, params.block_solver);
-        sc.soft.build(&self.contacts, n);
-        sc.state.clear();
-        sc.state.extend((0..=n).map(|i| soft::BodyState {
-            v: self.vel[i],
-            w: self.angvel[i],
-            dp: Vec2::ZERO,
-            dq: Rot::IDENTITY,
-        }));
-        // The scratch body the batches' idle lanes and wall contacts' box side write to.
-        sc.state.push(soft::BodyState::default());
+        let sc = &mut self.scratch;
+        soft::prestep(
+            &self.contacts,
+            &mut sc.prepared,
+            &self.pos,
+            &bodies,
+            params.block_solver,
+        );
+        sc.constraints.build(&self.contacts, &sc.prepared, n);
+        self.gather_state();
+        let sc = &mut self.scratch;
         let state = &mut sc.state;
+        let cs = &mut sc.constraints;
         for _ in 0..k.substeps {
             for s in &mut state[..n] {
                 s.v += gh;
             }
-            sc.soft.warm_start(state);
-            sc.soft.solve::<false>(state, &k);
+            cs.warm_start(state);
+            soft::solve::<S, false>(cs, state, &k);
             for s in &mut state[..n] {
                 let mut v = s.v;
                 if v.max_abs() > max_v || v.length_squared() > max_v2 {
@@ -498,21 +516,10 @@ impl<S: Scalar> World<S> {
                 s.dq = s.dq.nudge(w * h).renormalized();
             }
             state[n].dp.y += box_dy;
-            sc.soft.solve::<true>(state, &k);
+            soft::solve::<S, true>(cs, state, &k);
         }
-        sc.soft.restitution(state, params.restitution_threshold);
-        sc.soft.store_impulses(&mut self.contacts);
-        sc.dp.clear();
-        sc.dq.clear();
-        for (i, s) in state[..n].iter().enumerate() {
-            self.vel[i] = s.v;
-            self.angvel[i] = s.w;
-            sc.dp.push(s.dp);
-            sc.dq.push(s.dq);
-        }
-        sc.dp
-            .push(Vec2::new(S::ZERO, motion.y_end - self.container.y));
-        sc.dq.push(Rot::IDENTITY);
+        soft::restitution(cs, state, params.restitution_threshold);
+        cs.store_impulses(&mut self.contacts);
     }
 
     /// Build this step's contact list (sorted by key) and warm-start it from the last one.

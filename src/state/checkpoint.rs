@@ -198,7 +198,6 @@ impl WorldSnapshot {
                 other: c.other,
                 b: if wall { n as u32 } else { c.other },
                 count: c.points.len() as u8,
-                solve_count: c.points.len() as u8,
                 ..Default::default()
             };
             for (slot, p) in contact.points.iter_mut().zip(&c.points) {
