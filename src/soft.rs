@@ -65,6 +65,18 @@
 //!   0.0069 / 0.0071 at 0.002 and 0.0097 / 0.0095 at 0.005 (2.x's `linear_slop`), against
 //!   Box2D v3's 0.0049 / 0.0057 in the same run. 0.001 is above the rocking measured (0.0008)
 //!   and costs the least; `push_out_slop = 0` gives Box2D v3's push-out.
+//! - With `deep_warm_start` (on in the presets), a pair none of whose feature ids persists
+//!   shares its old impulses at any overlap (`Contact::inherit`), where the 2.x solver does so
+//!   only deeper than 4 linear slops. Soft contacts rest deeper (by compliance: 0.005–0.02 r
+//!   under a pile's weight), and there a manifold that switches between its face and its
+//!   corner form under rounding-size motion renames its points: measured, 500 triangles (the
+//!   paper preset with the soft step, the tap at Γ = 3.9 after taps at 11.25 and 3.75) hit the
+//!   20 000-step cap in a limit cycle of period 7 steps — two contacts of one triangle flipped
+//!   between a 2-point face manifold and a 1-point corner one (and a 1-point contact between
+//!   two names for one point) every 7 steps, lost their warm start each time, and dropped the
+//!   cluster above them 3·10⁻⁴ r, at |v| up to 0.013 against the rest tolerance of 0.01. With
+//!   the impulses shared the same tap rests after 486 steps
+//!   (`tests/soft_step.rs::a_contact_that_renames_its_points_keeps_its_impulses_and_the_pile_rests`).
 //! - Contacts with the box use the same frequency as contacts between particles. Box2D v3
 //!   stiffens contacts with static bodies to twice it ("static softness"), which its peer in
 //!   `peers/` never gets (its box is a kinematic body); measured here, twice the frequency let

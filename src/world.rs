@@ -568,9 +568,15 @@ impl<S: Scalar> World<S> {
                 }
             }
         }
-        // Deeper than 4 linear slops: beyond the overlaps of a resting pile (≤ 0.012 r).
-        let deep = (self.config.solver.deep_warm_start)
-            .then(|| self.config.solver.linear_slop * S::from_int(4));
+        // When no feature id of a pair persists, an overlapping pair shares its old impulses
+        // (`Contact::inherit`). The 2.x solver: only deeper than 4 linear slops, beyond the
+        // overlaps of a resting pile (≤ 0.012 r), so that shallow contacts keep Box2D 2.x's
+        // id-only rule. The soft step: any overlapping pair (see `soft.rs`, departures).
+        let params = &self.config.solver;
+        let deep = params.deep_warm_start.then(|| match params.kind {
+            SolverKind::Box2d2x => params.linear_slop * S::from_int(4),
+            SolverKind::SoftStep => S::ZERO,
+        });
         contact::carry_over(&mut sc.next, &self.contacts, deep);
         core::mem::swap(&mut self.contacts, &mut sc.next);
     }

@@ -185,3 +185,26 @@ fn a_resting_contact_keeps_the_slop_and_is_still() {
         "still moving: {v:?}"
     );
 }
+
+/// A saved pile (`tests/data/soft_triangles_renaming`: 500 triangles, the paper preset with the
+/// soft step, after taps at Γ = 11.25 and 3.75, saved by b4aff28) whose next tap, at Γ = 3.9,
+/// hit the 20 000-step cap there: two contacts of one triangle switched between a face and a
+/// corner manifold every 7 steps, renaming their points, so id-only warm starting dropped their
+/// impulses and the cluster above fell 3·10⁻⁴ r each time (`src/soft.rs`, departures). With
+/// the soft step's rule (an overlapping pair whose ids all changed shares its old impulses) the
+/// same tap rests after 486 steps. A replay of one saved state: any change of the trajectory
+/// can move this tap either way, so a failure here after an unrelated engine change means
+/// "look at this tap", not necessarily a regression of the rule.
+#[test]
+fn a_contact_that_renames_its_points_keeps_its_impulses_and_the_pile_rests() {
+    let dir =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/soft_triangles_renaming");
+    let bytes = std::fs::read(dir.join("checkpoint.bin")).unwrap();
+    let (_, data) = polytap::state::checkpoint::decode_any(&bytes).unwrap();
+    let scene = polytap::run::read_scene(&dir).unwrap();
+    let (mut w, _) = polytap::run::build_world::<Fx>(&scene).unwrap();
+    data.world.restore(&mut w).unwrap();
+    let o = polytap::protocol::tap::tap(&mut w, Fx::from_f64(3.9), 1000, None).unwrap();
+    assert!(o.settled, "rests within 1000 steps: {} steps", o.steps);
+    assert_eq!(o.steps, 486);
+}
