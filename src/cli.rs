@@ -3,7 +3,8 @@
 //! fails while running exits 1; an interrupted run (Ctrl-C, SIGTERM) exits 3 after writing a
 //! checkpoint, and a run stopped by `--max-wall` exits 4, both resumable with `--resume`.
 
-use crate::run::{self, RunEnd, RunError, RunOptions};
+use crate::run::{self, RunEnd, RunOptions};
+use crate::rundir::RunError;
 use crate::scene::{Scene, ShapeSpec, preset_text};
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
@@ -78,6 +79,12 @@ enum Command {
         /// Resubmit unfinished tasks to Slurm (used by the sweep's own collect job).
         #[arg(long)]
         resubmit: bool,
+    },
+    /// Where one run directory stands (from its run.json): exit 0 when it is done, 3 when it is
+    /// not finished (or not started), 1 when it failed.
+    Status {
+        /// The run directory.
+        dir: PathBuf,
     },
     /// Draw a pile: a run directory's last checkpoint, or a checkpoint file.
     Render {
@@ -397,6 +404,16 @@ pub fn main() -> i32 {
             Err(RunError::Input(m)) => fail(EXIT_USAGE, m),
             Err(RunError::Failed(m)) => fail(EXIT_FAILED, m),
         },
+        Command::Status { dir } => {
+            use crate::rundir::RunStatus;
+            let status = crate::rundir::info::status(&dir);
+            say!("{}: {}", dir.display(), status.describe());
+            match status {
+                RunStatus::Done { .. } => EXIT_OK,
+                RunStatus::Failed { .. } => EXIT_FAILED,
+                RunStatus::NotStarted | RunStatus::Partial { .. } => EXIT_INTERRUPTED,
+            }
+        }
         Command::Render { source, out } => match crate::report::pile::render(&source, &out) {
             Ok(()) => {
                 say!("wrote {}", out.display());

@@ -27,10 +27,10 @@
 #![allow(clippy::float_arithmetic)]
 
 use crate::num::{Fx, Scalar, ScalarKind};
-use crate::protocol::tap::tap;
-use crate::run::{self, RunError};
+use crate::protocol::schedule::Schedule;
+use crate::protocol::session::{Session, TapEnd};
+use crate::rundir::RunError;
 use crate::scene::{SOLVER_KINDS, Scene};
-use crate::scenes::settle;
 use crate::sweep::Job;
 use std::fmt::Write as _;
 use std::sync::Mutex;
@@ -121,25 +121,29 @@ fn measure<S: Scalar>(
     scene
         .validate()
         .map_err(|e| RunError::Input(format!("run {}: {e}", job.name)))?;
-    let (mut w, _) = run::build_world::<S>(&scene)?;
+    let failed = |e: &dyn std::fmt::Display| {
+        RunError::Failed(format!("run {} ({}): {e}", job.name, solver.name))
+    };
+    // The sampled Γ values, `taps` taps each, through the same session as a run.
+    let schedule = Schedule {
+        levels: Schedule::explicit(&sample_gammas(&scene, points)),
+        taps_per_level: taps as u64,
+        average_last: 0,
+    };
+    let mut session = Session::<S>::new(&scene)?.with_schedule(schedule);
     let t0 = thread_cpu_ms();
-    settle(&mut w, scene.preparation.settle_step_cap as usize)
-        .map_err(|e| RunError::Failed(format!("run {} ({}): {e}", job.name, solver.name)))?;
+    session.settle(None).map_err(|e| failed(&e))?;
     let settle_ms = thread_cpu_ms() - t0;
-    let cap = scene.protocol.step_cap as u64;
-    let (mut per_point, mut steps, mut capped) = (Vec::new(), 0u64, 0usize);
-    for g in sample_gammas(&scene, points) {
-        let mut ms = 0.0;
-        for _ in 0..taps {
-            let t = thread_cpu_ms();
-            let o = tap(&mut w, S::from_f64(g.to_f64()), cap, None).map_err(|e| {
-                RunError::Failed(format!("run {} ({}): {e}", job.name, solver.name))
-            })?;
-            ms += thread_cpu_ms() - t;
-            steps += o.steps;
-            capped += usize::from(!o.settled);
-        }
-        per_point.push(ms / taps as f64);
+    let (mut per_point, mut steps, mut capped) = (vec![0.0; points], 0u64, 0usize);
+    loop {
+        let t = thread_cpu_ms();
+        let rec = match session.tap(None).map_err(|e| failed(&e))? {
+            TapEnd::Tap(r) => r,
+            TapEnd::Finished | TapEnd::Interrupted { .. } => break,
+        };
+        per_point[rec.level] += (thread_cpu_ms() - t) / taps as f64;
+        steps += rec.steps;
+        capped += usize::from(!rec.settled);
     }
     let n = per_point.len() as f64;
     let mean = per_point.iter().sum::<f64>() / n;

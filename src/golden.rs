@@ -45,7 +45,7 @@ pub fn fingerprint(scene: &Scene) -> String {
     format!(
         "polytap golden v{GOLDEN_FORMAT}; state encoding v{}; {q}; config {}",
         crate::state::hash::STATE_ENCODING_VERSION,
-        run::config_hash(scene)
+        crate::rundir::config_hash(scene)
     )
 }
 
@@ -118,7 +118,7 @@ pub fn replay(scene: &Scene, work: &Path) -> Result<Vec<GoldenTap>, String> {
         RunEnd::Finished => {}
         other => return Err(format!("the resumed replay ended with {other:?}")),
     }
-    let rows = run::read_tap_rows(&work.join(run::TAPS_FILE)).map_err(|e| e.to_string())?;
+    let rows = crate::rundir::taps::read(work).map_err(|e| e.to_string())?;
     Ok(rows
         .into_iter()
         .map(|r| GoldenTap {

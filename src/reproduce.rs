@@ -14,7 +14,8 @@
 //! ```
 
 use crate::report::{self, figures, summary};
-use crate::run::{RunEnd, RunError, RunOptions};
+use crate::run::{RunEnd, RunOptions};
+use crate::rundir::RunError;
 use crate::scene::{Ramp, Scene, ShapeSpec};
 use crate::shape::{MAX_POLYGON_SIDES, MIN_POLYGON_SIDES};
 use crate::sweep::{self, Job, JobOutcome};
@@ -223,10 +224,10 @@ pub fn check_existing(preset: &str, jobs: &[Job], out: &Path) -> Result<(), Stri
         }
     }
     for j in jobs {
-        if !j.dir.join(crate::run::SCENE_FILE).exists() {
+        if !j.dir.join(crate::rundir::SCENE_FILE).exists() {
             continue;
         }
-        match crate::run::read_scene(&j.dir) {
+        match crate::rundir::read_scene(&j.dir) {
             Ok(existing) if existing == j.scene => {}
             Ok(_) => {
                 return Err(format!(

@@ -58,11 +58,6 @@ pub fn paper_column<S: Scalar>(kind: ShapeKind, count: usize, seed: u64, max_gam
 /// Step until the pile is at rest, at most `cap` steps; the number of steps taken, or `None`
 /// if the cap was hit.
 pub fn settle<S: Scalar>(w: &mut World<S>, cap: usize) -> Result<Option<usize>, StepError> {
-    for k in 0..cap {
-        if w.is_at_rest() {
-            return Ok(Some(k));
-        }
-        w.step()?;
-    }
-    Ok(w.is_at_rest().then_some(cap))
+    let out = crate::protocol::tap::settle(w, cap as u64, None)?;
+    Ok(out.settled.then_some(out.steps as usize))
 }

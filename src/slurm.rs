@@ -23,7 +23,7 @@
 //! running; `polytap collect DIR` then shows the error.
 
 use crate::reproduce::{self, plan};
-use crate::run::{self, RunError, RunStatus};
+use crate::rundir::{self, RunError, RunStatus};
 use crate::scene::ShapeSpec;
 use crate::sweep::Job;
 use std::fmt::Write as _;
@@ -150,7 +150,7 @@ line=$(awk -F'\t' -v id="$id" '$1 == id' "$TASKS")
 name=$(printf '%s' "$line" | cut -f2)
 scene=$(printf '%s' "$line" | cut -f3)
 dir=$(printf '%s' "$line" | cut -f4)
-if [ -f "$dir/run.json" ] && grep -q '"status": "done"' "$dir/run.json"; then
+if "$POLYTAP" status "$dir" >/dev/null 2>&1; then
     echo "task $id ($name): already done"; exit 0
 fi
 if [ -f "$dir/scene.toml" ]; then
@@ -274,7 +274,7 @@ pub fn runs_of(out: &Path) -> Result<Vec<RunLine>, String> {
                 lines.push(RunLine {
                     task,
                     name: f[1].into(),
-                    status: run::status(Path::new(f[3])),
+                    status: rundir::info::status(Path::new(f[3])),
                 });
             }
         }
@@ -293,7 +293,7 @@ pub fn runs_of(out: &Path) -> Result<Vec<RunLine>, String> {
         let name = r["name"].as_str().unwrap_or("").to_string();
         lines.push(RunLine {
             task: i,
-            status: run::status(&out.join("runs").join(&name)),
+            status: rundir::info::status(&out.join("runs").join(&name)),
             name,
         });
     }
@@ -318,31 +318,12 @@ pub fn collect(out: &Path, resubmit: bool) -> Result<Collected, RunError> {
     let mut unfinished = Vec::new();
     let mut failed = false;
     for l in &lines {
-        let text = match &l.status {
-            RunStatus::Done { taps } => format!("done ({taps} taps)"),
-            RunStatus::NotStarted => {
-                unfinished.push(l.task);
-                "not started".into()
-            }
-            RunStatus::Partial {
-                taps_done,
-                total,
-                state,
-            } => {
-                unfinished.push(l.task);
-                let what = match state.as_str() {
-                    "running" => "running (or killed)",
-                    "wall-limit" => "stopped at the wall-time limit",
-                    "interrupted" => "interrupted",
-                    s => s,
-                };
-                format!("{what}: {taps_done}/{total} taps")
-            }
-            RunStatus::Failed { taps_done, error } => {
-                failed = true;
-                format!("failed after {taps_done} taps: {error}")
-            }
-        };
+        match &l.status {
+            RunStatus::Done { .. } => {}
+            RunStatus::NotStarted | RunStatus::Partial { .. } => unfinished.push(l.task),
+            RunStatus::Failed { .. } => failed = true,
+        }
+        let text = l.status.describe();
         say!("{:>4}  {:<14} {text}", l.task, l.name);
     }
     if failed {

@@ -4,7 +4,8 @@
 //! same bytes. A run directory that is already finished is skipped, one with a checkpoint is
 //! resumed, so an interrupted sweep continues where it stopped.
 
-use crate::run::{self, RunEnd, RunError, RunOptions, RunStatus};
+use crate::run::{self, RunEnd, RunOptions};
+use crate::rundir::{self, RunError, RunStatus};
 use crate::scene::Scene;
 use std::path::PathBuf;
 
@@ -44,14 +45,14 @@ pub fn run_jobs(jobs: &[Job], workers: usize, opts: &RunOptions) -> Vec<JobOutco
 }
 
 fn run_one(job: &Job, opts: &RunOptions) -> JobOutcome {
-    let status = run::status(&job.dir);
+    let status = rundir::info::status(&job.dir);
     let result = if matches!(status, RunStatus::NotStarted) {
         run::start(&job.scene, &job.dir, opts)
     } else {
         // A finished run is kept and a partial or failed one continued from its checkpoint, if
         // it is this job's scene; a directory holding another scene is an error, never
         // overwritten or taken for this job.
-        match run::read_scene(&job.dir) {
+        match rundir::read_scene(&job.dir) {
             Ok(existing) if existing == job.scene => match status {
                 RunStatus::Done { .. } => return JobOutcome::Skipped,
                 _ => run::resume(&job.dir, opts),

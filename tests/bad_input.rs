@@ -9,23 +9,15 @@
 //! validation or runs (placement, a few steps, one tap) without a panic.
 #![allow(clippy::float_arithmetic)]
 
+mod common;
+use common::bin;
 use polytap::num::{Fx, Scalar};
 use polytap::scene::{Scene, preset_text};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_polytap"))
-}
 
 fn scratch(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("bad_input")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch("bad_input", name)
 }
 
 /// Every file under `dir` (relative path → bytes; directories as empty entries).
@@ -788,8 +780,9 @@ fn every_numeric_key_at_its_extremes_is_refused_or_runs() {
             };
             // Runs: placement, 50 steps and one short tap; a clean error is allowed, a panic
             // is not (the test would fail with it).
-            let (mut w, _) = polytap::run::build_world::<Fx>(&scene)
-                .unwrap_or_else(|e| panic!("{key} = {v} validated but cannot be built: {e}"));
+            let mut w = polytap::protocol::session::Session::<Fx>::new(&scene)
+                .unwrap_or_else(|e| panic!("{key} = {v} validated but cannot be built: {e}"))
+                .into_world();
             for _ in 0..50 {
                 if w.step().is_err() {
                     break;

@@ -3,20 +3,12 @@
 //! carried up with it and fall back to rest on its floor.
 #![allow(clippy::float_arithmetic)]
 
+mod common;
+use common::settle;
 use polytap::container::BoxPhase;
 use polytap::num::{Fx, Scalar};
 use polytap::scenes::paper_column;
 use polytap::shape::ShapeKind;
-
-fn settle(w: &mut polytap::world::World<Fx>, cap: usize) -> usize {
-    for k in 0..cap {
-        if w.is_at_rest() {
-            return k;
-        }
-        w.step().unwrap();
-    }
-    panic!("no rest within {cap} steps");
-}
 
 #[test]
 fn tapped_box_lands_after_two_gamma_over_g_and_stops_dead() {

@@ -2,6 +2,7 @@
 //! loading a checkpoint and saving it again are identical to the original file, for both
 //! scalars, and the loaded world has the same state hash as the saved one.
 
+use polytap::protocol::session::Session;
 use polytap::run::{self, RunOptions};
 use polytap::scene::Scene;
 use polytap::state::checkpoint::{self, WorldSnapshot};
@@ -33,8 +34,8 @@ fn roundtrip(scalar: &str) {
         },
     )
     .unwrap();
-    let fp = run::fingerprint(&s);
-    let original = std::fs::read(dir.join(run::CHECKPOINT_FILE)).unwrap();
+    let fp = polytap::rundir::fingerprint(&s);
+    let original = std::fs::read(dir.join(polytap::rundir::CHECKPOINT_FILE)).unwrap();
     let data = checkpoint::decode(&original, &fp).unwrap();
     assert_eq!(data.taps_done, 4);
     // Through a live world and back: load into the scene's world, capture again.
@@ -48,11 +49,11 @@ fn roundtrip(scalar: &str) {
 }
 
 fn through_world<S: polytap::num::Scalar>(s: &Scene, snap: &WorldSnapshot) {
-    let (mut w, _) = run::build_world::<S>(s).unwrap();
+    let mut w = Session::<S>::new(s).unwrap().into_world();
     snap.restore(&mut w).unwrap();
     let again = WorldSnapshot::capture(&w);
     assert_eq!(&again, snap);
-    let (mut w2, _) = run::build_world::<S>(s).unwrap();
+    let mut w2 = Session::<S>::new(s).unwrap().into_world();
     again.restore(&mut w2).unwrap();
     assert_eq!(state_hash(&w2), state_hash(&w));
 }

@@ -4,25 +4,18 @@
 //! `--resume` produces the same `taps.csv` bytes — every state hash — as an uninterrupted
 //! run, and a corrupted, truncated or wrong-version checkpoint is refused and left untouched.
 
+mod common;
+use common::bin;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_polytap"))
-}
 
 fn run(args: &[&str]) -> Output {
     bin().args(args).output().expect("run polytap")
 }
 
 fn scratch(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("cli_run")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch("cli_run", name)
 }
 
 /// The quick preset's physics with few particles and a tiny schedule.
@@ -143,6 +136,15 @@ fn a_run_writes_every_output_file_and_column() {
     assert_eq!(info["status"], "done");
     assert_eq!(info["taps_done"], 9);
     assert_eq!(info["total_taps"], 9);
+    assert_eq!(info["run_format"], 1);
+    // `polytap status` reads the same file: exit 0 only for a finished run.
+    let st = run(&["status", out.to_str().unwrap()]);
+    assert_eq!(st.status.code(), Some(0), "{}", stderr(&st));
+    assert!(
+        String::from_utf8_lossy(&st.stdout).contains("done (9 taps)"),
+        "{}",
+        String::from_utf8_lossy(&st.stdout)
+    );
     assert_eq!(info["unsettled_taps"], 0);
     assert_eq!(info["scalar"], "fixed");
     assert_eq!(info["scene"]["particles"]["count"], 40);
@@ -165,8 +167,8 @@ fn a_run_writes_every_output_file_and_column() {
     let scene_text = std::fs::read_to_string(out.join("scene.toml")).unwrap();
     let resolved = polytap::scene::Scene::from_toml(&scene_text).unwrap();
     let bytes = std::fs::read(out.join("checkpoint.bin")).unwrap();
-    let ck =
-        polytap::state::checkpoint::decode(&bytes, &polytap::run::fingerprint(&resolved)).unwrap();
+    let ck = polytap::state::checkpoint::decode(&bytes, &polytap::rundir::fingerprint(&resolved))
+        .unwrap();
     assert_eq!(ck.taps_done, 9);
     assert_eq!(ck.world.bodies.len(), 40);
 }
@@ -590,6 +592,9 @@ fn interrupted_then_resumed(signal: &str) {
         let info: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(cut.join("run.json")).unwrap()).unwrap();
         assert_eq!(info["status"], "interrupted");
+        let st = run(&["status", cut.to_str().unwrap()]);
+        assert_eq!(st.status.code(), Some(3), "an unfinished run: exit 3");
+        assert!(String::from_utf8_lossy(&st.stdout).contains("interrupted: "));
     } else {
         assert!(!status.success());
     }

@@ -19,6 +19,7 @@
 
 use polytap::measure;
 use polytap::num::{Fx, Scalar};
+use polytap::protocol::session::Session;
 use polytap::protocol::tap::tap;
 use polytap::scene::{Scene, ShapeSpec};
 
@@ -27,13 +28,11 @@ fn a_hard_landing_does_not_collapse_the_pile() {
     let mut scene = Scene::preset("quick").unwrap();
     scene.particles.shape = ShapeSpec::Sides(14);
     scene.preparation.seed = 15;
-    let (mut w, _) = polytap::run::build_world::<Fx>(&scene).unwrap();
-    let mut steps = 0;
-    while !w.is_at_rest() && steps < 20_000 {
-        w.step().unwrap();
-        steps += 1;
-    }
-    assert!(w.is_at_rest(), "the deposit did not settle");
+    let mut w = Session::<Fx>::new(&scene).unwrap().into_world();
+    assert!(
+        polytap::scenes::settle(&mut w, 20_000).unwrap().is_some(),
+        "the deposit did not settle"
+    );
     for t in 1..=4 {
         let o = tap(&mut w, Fx::from_int(12), 20_000, None).unwrap();
         let phi = measure::packing_fraction(&w).phi;

@@ -5,21 +5,14 @@
 //! finished taps are not recomputed, and the final data are byte-identical to an
 //! uninterrupted reproduce with a different number of workers.
 
+mod common;
+use common::bin;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_polytap"))
-}
-
 fn scratch(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("reproduce")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(d.parent().unwrap()).unwrap();
-    d
+    common::scratch_path("reproduce", name)
 }
 
 const ARGS: [&str; 7] = [

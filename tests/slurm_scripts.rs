@@ -4,12 +4,9 @@
 //! says so clearly, exits 1 and keeps every file it wrote; `polytap collect` reports every run
 //! of a sweep that has not started. The run on a real Slurm is `tests/slurm/cluster_test.sh`.
 
+mod common;
+use common::bin;
 use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_polytap"))
-}
 
 fn scratch(name: &str) -> PathBuf {
     let d = Path::new(env!("CARGO_TARGET_TMPDIR"))

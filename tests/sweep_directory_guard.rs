@@ -4,24 +4,17 @@
 //! conflict, and leaves every file as it was; the same sweep again, or with a prefix of its
 //! shape list (a shape's seed is the preset's + its place in the list), reuses its runs.
 
+mod common;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 fn polytap(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_polytap"))
-        .args(args)
-        .output()
-        .unwrap()
+    common::bin().args(args).output().unwrap()
 }
 
 fn scratch(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("sweep-guard")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(d.parent().unwrap()).unwrap();
-    d
+    common::scratch_path("sweep-guard", name)
 }
 
 /// Every file under `dir`, by relative path.

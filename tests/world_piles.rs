@@ -32,6 +32,7 @@
 //! Seed 1 is the one tested.
 #![allow(clippy::float_arithmetic)]
 
+mod common;
 use polytap::measure::{self, Penetration};
 use polytap::num::{Fx, Scalar};
 use polytap::scenes::paper_column;
@@ -47,13 +48,7 @@ const MAX_CREEP: f64 = 0.1;
 const MAX_JITTER: f64 = 0.25;
 
 fn settle(w: &mut World<Fx>) -> usize {
-    for k in 0..STEP_CAP {
-        if w.is_at_rest() {
-            return k;
-        }
-        w.step().unwrap_or_else(|e| panic!("{e}"));
-    }
-    panic!("no rest within {STEP_CAP} steps");
+    common::settle(w, STEP_CAP)
 }
 
 fn energy(w: &World<Fx>) -> (f64, f64) {

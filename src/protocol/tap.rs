@@ -1,11 +1,12 @@
-//! One tap: launch the box at v0 = Γ and step until it has landed and the pile is at rest,
-//! or until the step cap (a capped tap is reported as not settled, never silently accepted).
+//! Stepping to rest: one tap (launch the box at v0 = Γ and step until it has landed and the
+//! pile is at rest), and settling a pile, each up to a step cap (a capped tap or deposit is
+//! reported as not settled, never silently accepted). The one place the protocol steps a world.
 
 use crate::num::Scalar;
 use crate::world::{StepError, World};
 use std::sync::atomic::{AtomicBool, Ordering};
 
-/// How a tap ended.
+/// How a tap (or a settling) ended.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
 pub struct TapOutcome {
     /// Steps taken.
@@ -29,6 +30,32 @@ pub fn tap<S: Scalar>(
         w.step()?;
         steps += 1;
         if steps % 256 == 0 && stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
+            return Ok(TapOutcome {
+                steps,
+                settled: false,
+                interrupted: true,
+            });
+        }
+    }
+    Ok(TapOutcome {
+        steps,
+        settled: w.is_at_rest(),
+        interrupted: false,
+    })
+}
+
+/// Step `w` until it is at rest, at most `cap` steps (none if it already is). `stop` is polled
+/// after every step.
+pub fn settle<S: Scalar>(
+    w: &mut World<S>,
+    cap: u64,
+    stop: Option<&AtomicBool>,
+) -> Result<TapOutcome, StepError> {
+    let mut steps = 0u64;
+    while !w.is_at_rest() && steps < cap {
+        w.step()?;
+        steps += 1;
+        if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
             return Ok(TapOutcome {
                 steps,
                 settled: false,

@@ -11,10 +11,11 @@ pub mod pile;
 pub mod summary;
 
 use crate::protocol::schedule::Branch;
-use crate::run::{self, LEVELS_FILE, RunError, TapRow};
+pub use crate::rundir::levels::LevelRow;
+use crate::rundir::taps::{self, TapRow};
+use crate::rundir::{self, RunError};
 use crate::scene::Scene;
 use crate::shape::ShapeKind;
-use std::io::BufRead;
 use std::path::{Path, PathBuf};
 use std::sync::Once;
 
@@ -37,58 +38,6 @@ pub fn register_font() {
             );
         }
     });
-}
-
-/// One row of a levels.csv.
-#[derive(Clone, Debug, PartialEq)]
-pub struct LevelRow {
-    pub level: usize,
-    pub gamma: f64,
-    pub branch: Branch,
-    pub n: usize,
-    pub mean: f64,
-    pub std: f64,
-    pub sem: f64,
-    pub mean_area: f64,
-    pub std_area: f64,
-    pub sem_area: f64,
-    pub unsettled: u64,
-    /// Integrated autocorrelation time of φ over the averaged taps (absent in run
-    /// directories written before it was recorded).
-    pub tau: Option<f64>,
-    /// The correlation-corrected standard error of the mean φ; `sem` where `tau` is absent.
-    pub sem_corr: f64,
-}
-
-impl LevelRow {
-    fn parse(line: &str) -> Option<LevelRow> {
-        let f: Vec<&str> = line.split(',').collect();
-        // 11 columns before the autocorrelation time was recorded, 13 since.
-        if f.len() != 11 && f.len() != 13 {
-            return None;
-        }
-        let sem: f64 = f[6].parse().ok()?;
-        let (tau, sem_corr) = if f.len() == 13 {
-            (Some(f[11].parse().ok()?), f[12].parse().ok()?)
-        } else {
-            (None, sem)
-        };
-        Some(LevelRow {
-            level: f[0].parse().ok()?,
-            gamma: f[1].parse().ok()?,
-            branch: Branch::parse(f[2])?,
-            n: f[3].parse().ok()?,
-            mean: f[4].parse().ok()?,
-            std: f[5].parse().ok()?,
-            sem,
-            mean_area: f[7].parse().ok()?,
-            std_area: f[8].parse().ok()?,
-            sem_area: f[9].parse().ok()?,
-            unsettled: f[10].parse().ok()?,
-            tau,
-            sem_corr,
-        })
-    }
 }
 
 /// What a run contributes to the figures.
@@ -149,7 +98,7 @@ pub fn sides_key(s: ShapeKind) -> u32 {
 
 /// Read one run directory (its scene and levels.csv, and taps.csv for per-tap data).
 pub fn load_run(dir: &Path) -> Result<RunData, RunError> {
-    let scene: Scene = run::read_scene(dir)?;
+    let scene: Scene = rundir::read_scene(dir)?;
     let name = dir
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
@@ -158,21 +107,8 @@ pub fn load_run(dir: &Path) -> Result<RunData, RunError> {
         Some(r) => Role::Fine(r),
         None => Role::Coarse,
     };
-    let path = dir.join(LEVELS_FILE);
-    let f = std::fs::File::open(&path)
-        .map_err(|e| RunError::Input(format!("cannot read {}: {e}", path.display())))?;
-    let mut levels = Vec::new();
-    for (i, line) in std::io::BufReader::new(f).lines().enumerate() {
-        let line =
-            line.map_err(|e| RunError::Input(format!("cannot read {}: {e}", path.display())))?;
-        if i == 0 || line.is_empty() {
-            continue;
-        }
-        levels.push(LevelRow::parse(&line).ok_or_else(|| {
-            RunError::Input(format!("{}: line {} is malformed", path.display(), i + 1))
-        })?);
-    }
-    let taps = run::read_tap_rows(&dir.join(run::TAPS_FILE))?;
+    let levels = rundir::levels::read(dir)?;
+    let taps = taps::read(dir)?;
     Ok(RunData {
         name,
         dir: dir.to_path_buf(),
@@ -196,9 +132,9 @@ pub fn load_runs(from: &Path) -> Result<Vec<RunData>, RunError> {
         .map_err(|e| RunError::Input(format!("cannot read {}: {e}", base.display())))?
         .filter_map(|e| e.ok())
         .map(|e| e.path())
-        .filter(|p| p.join(run::SCENE_FILE).exists())
+        .filter(|p| p.join(rundir::SCENE_FILE).exists())
         .collect();
-    if dirs.is_empty() && base.join(run::SCENE_FILE).exists() {
+    if dirs.is_empty() && base.join(rundir::SCENE_FILE).exists() {
         dirs.push(base.clone());
     }
     dirs.sort();

@@ -5,7 +5,8 @@
 use super::register_font;
 use crate::measure::packing_fraction;
 use crate::num::{Fx, Scalar, ScalarKind};
-use crate::run::{self, RunError};
+use crate::protocol::session::Session;
+use crate::rundir::{self, RunError};
 use crate::scene::Scene;
 use crate::state::checkpoint::{self, CheckpointData};
 use plotters::coord::Shift;
@@ -16,7 +17,7 @@ use std::path::Path;
 /// .png, by extension).
 pub fn render(source: &Path, out: &Path) -> Result<(), RunError> {
     let ckpt_path = if source.is_dir() {
-        source.join(run::CHECKPOINT_FILE)
+        source.join(rundir::CHECKPOINT_FILE)
     } else {
         source.to_path_buf()
     };
@@ -57,10 +58,11 @@ fn draw<S: Scalar>(
     out: &Path,
     ext: &str,
 ) -> Result<(), RunError> {
-    let (mut w, _) = run::build_world::<S>(scene)?;
-    data.world
-        .restore(&mut w)
+    let mut session = Session::<S>::new(scene)?;
+    session
+        .restore(data)
         .map_err(|e| RunError::Input(e.to_string()))?;
+    let w = session.world();
     let n = w.body_count();
     let mut contacts = vec![0usize; n];
     for c in w.contacts() {
@@ -101,7 +103,7 @@ fn draw<S: Scalar>(
             pile.polys.push((verts.collect(), k));
         }
     }
-    let pf = packing_fraction(&w);
+    let pf = packing_fraction(w);
     pile.height = pf.height;
     pile.phi = pf.phi;
     pile.phi_area = pf.phi_area;

@@ -31,10 +31,10 @@ use crate::closed_form::{self, Probes};
 use crate::estimate::thread_cpu_ms;
 use crate::measure;
 use crate::num::{Fx, Scalar};
-use crate::protocol::tap::tap;
-use crate::run::{self, RunError};
+use crate::protocol::schedule::Schedule;
+use crate::protocol::session::{Session, SessionError, Settling, TapEnd};
+use crate::rundir::{self, RunError};
 use crate::scene::{SOLVER_KINDS, Scene, ShapeSpec};
-use crate::scenes::settle;
 use serde::{Deserialize, Serialize};
 use stats::Interval;
 use std::path::{Path, PathBuf};
@@ -50,7 +50,7 @@ pub const MAX_GAMMAS: usize = 100;
 pub fn engine_id() -> String {
     format!(
         "polytap {}, commit {}",
-        run::polytap_version(),
+        rundir::polytap_version(),
         env!("POLYTAP_GIT_COMMIT")
     )
 }
@@ -350,9 +350,17 @@ pub struct UnitResult {
 
 fn run_unit<S: Scalar>(design: &Design, cell: &Cell, pile: usize) -> Result<UnitResult, String> {
     let scene = design.scene(cell, pile)?;
-    let (mut w, _) = run::build_world::<S>(&scene).map_err(|e| match e {
-        RunError::Input(m) | RunError::Failed(m) => m,
-    })?;
+    // The design's Γ values in order, `taps` taps each, the first `discard` not measured:
+    // the same session as a run, on the design's schedule.
+    let gammas: Vec<Fx> = design.gammas.iter().map(|&g| Fx::from_f64(g)).collect();
+    let schedule = Schedule {
+        levels: Schedule::explicit(&gammas),
+        taps_per_level: design.taps as u64,
+        average_last: (design.taps - design.discard.min(design.taps)) as u64,
+    };
+    let mut session = Session::<S>::new(&scene)
+        .map_err(|e| e.to_string())?
+        .with_schedule(schedule);
     let mut u = UnitResult {
         cell: cell.id(),
         pile,
@@ -369,20 +377,21 @@ fn run_unit<S: Scalar>(design: &Design, cell: &Cell, pile: usize) -> Result<Unit
         energy_drift: None,
         failed: None,
     };
-    let cap = scene.preparation.settle_step_cap as usize;
-    match settle(&mut w, cap) {
-        Ok(Some(n)) => u.settle_steps = n as u64,
-        Ok(None) => {
+    let cap = scene.preparation.settle_step_cap;
+    match session.settle(None) {
+        Ok(Settling::Done(p)) if p.settled => u.settle_steps = p.steps,
+        Ok(_) => {
             u.failed = Some(format!("the deposit did not come to rest in {cap} steps"));
             return Ok(u);
         }
-        Err(e) => {
-            u.failed = Some(format!("while settling: {e}"));
+        Err(SessionError::Step { error, .. }) => {
+            u.failed = Some(format!("while settling: {error}"));
             return Ok(u);
         }
+        Err(e) => return Err(e.to_string()),
     }
     if pile == 0 {
-        let mut awake = w.clone();
+        let mut awake = session.world().clone();
         awake.set_sleep(false);
         let mass: f64 = awake.masses().map(|m| m.to_f64()).sum();
         let g = awake.config().gravity.y.to_f64().abs().max(1e-12);
@@ -402,36 +411,30 @@ fn run_unit<S: Scalar>(design: &Design, cell: &Cell, pile: usize) -> Result<Unit
                 Some((energy(&awake) - e0) / (mass * g * scene.particles.radius.max(1e-12)));
         }
     }
-    let step_cap = scene.protocol.step_cap as u64;
-    for (gi, &gamma) in design.gammas.iter().enumerate() {
-        for k in 0..design.taps {
-            let t = thread_cpu_ms();
-            let out = tap(
-                &mut w,
-                S::from_f64(Fx::from_f64(gamma).to_f64()),
-                step_cap,
-                None,
-            );
-            u.tap_ms += thread_cpu_ms() - t;
-            let out = match out {
-                Ok(o) => o,
-                Err(e) => {
-                    u.failed = Some(format!("tap at Γ = {gamma}: {e}"));
-                    return Ok(u);
-                }
-            };
-            u.steps += out.steps;
-            u.taps += 1;
-            u.capped += usize::from(!out.settled);
-            let pen = measure::penetration(&w);
-            u.overlap_sum += pen.mean * pen.points as f64;
-            u.overlap_points += pen.points;
-            u.overlap_max = u.overlap_max.max(pen.max);
-            if k >= design.discard && out.settled {
-                let pf = measure::packing_fraction(&w);
-                u.phi[gi].push(pf.phi);
-                u.phi_area[gi].push(pf.phi_area);
+    loop {
+        let t = thread_cpu_ms();
+        let out = session.tap(None);
+        u.tap_ms += thread_cpu_ms() - t;
+        let rec = match out {
+            Ok(TapEnd::Tap(r)) => r,
+            Ok(TapEnd::Finished | TapEnd::Interrupted { .. }) => break,
+            Err(SessionError::Step { error, .. }) => {
+                let gamma = design.gammas[session.schedule().locate(session.taps_done() + 1).0];
+                u.failed = Some(format!("tap at Γ = {gamma}: {error}"));
+                return Ok(u);
             }
+            Err(e) => return Err(e.to_string()),
+        };
+        u.steps += rec.steps;
+        u.taps += 1;
+        u.capped += usize::from(!rec.settled);
+        let pen = measure::penetration(session.world());
+        u.overlap_sum += pen.mean * pen.points as f64;
+        u.overlap_points += pen.points;
+        u.overlap_max = u.overlap_max.max(pen.max);
+        if rec.averaged && rec.settled {
+            u.phi[rec.level].push(rec.packing.phi);
+            u.phi_area[rec.level].push(rec.packing.phi_area);
         }
     }
     Ok(u)

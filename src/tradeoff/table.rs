@@ -4,7 +4,7 @@
 #![allow(clippy::float_arithmetic)]
 
 use super::{CellResult, Tradeoff, stats::Interval, write_atomic};
-use crate::run::RunError;
+use crate::rundir::RunError;
 use crate::scene::SOLVER_KINDS;
 use std::fmt::Write as _;
 use std::path::Path;

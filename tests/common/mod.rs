@@ -1,6 +1,8 @@
-//! Shared by the closed-form tests of both solvers (`world_closed_forms.rs` for Box2D 2.x,
-//! `soft_step.rs` for the soft step): one body in the paper's box, dropped or resting on a
-//! tilted floor, under a given world configuration.
+//! Helpers shared by the integration tests (each test binary compiles this module and uses
+//! part of it): the polytap binary and scratch directories for the command-line tests;
+//! settling a world; and, for the closed-form tests of both solvers (`world_closed_forms.rs`
+//! for Box2D 2.x, `soft_step.rs` for the soft step), one body in the paper's box, dropped or
+//! resting on a tilted floor, under a given world configuration.
 #![allow(clippy::float_arithmetic, dead_code)]
 
 use polytap::collide::Pose;
@@ -9,6 +11,41 @@ use polytap::num::{Fx, Rot, Scalar, Vec2};
 use polytap::scenes::paper_shape;
 use polytap::shape::{Shape, ShapeKind};
 use polytap::world::{BodyInit, World};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// The polytap binary built for this test run.
+pub fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_polytap"))
+}
+
+/// `<target tmp>/<group>/<name>`, emptied; the directory itself is not created (for tests
+/// where polytap must create it), its parent is.
+pub fn scratch_path(group: &str, name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(group)
+        .join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(d.parent().unwrap()).unwrap();
+    d
+}
+
+/// [`scratch_path`], created empty.
+pub fn scratch(group: &str, name: &str) -> PathBuf {
+    let d = scratch_path(group, name);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Step `w` to rest; the steps taken. Panics (failing the test) on a step error or if the
+/// pile is not at rest within `cap` steps.
+pub fn settle<S: Scalar>(w: &mut World<S>, cap: usize) -> usize {
+    match polytap::scenes::settle(w, cap) {
+        Ok(Some(steps)) => steps,
+        Ok(None) => panic!("no rest within {cap} steps"),
+        Err(e) => panic!("{e}"),
+    }
+}
 
 pub fn one_body<S: Scalar>(
     config: WorldConfig<S>,

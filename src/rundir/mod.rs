@@ -1,0 +1,267 @@
+//! The run directory: its files, their formats, and the rules for creating, replacing and
+//! reading one — the single owner of every file a run writes. `run.rs` drives a session and
+//! writes through this module; report, reproduce, slurm, golden and the tests read through it.
+//!
+//! | file | content | owner | written |
+//! |---|---|---|---|
+//! | `scene.toml` | the resolved scene (every key explicit) | [`read_scene`], `Scene::to_toml` | at the start |
+//! | `taps.csv` | one row per tap: tap, Γ, branch, level, φ, φ_area, H, steps, settled, state hash | [`taps`] | appended after every tap |
+//! | `levels.csv` | per level: Γ, branch, n, mean/std/SEM of φ and φ_area over the averaged settled taps, unsettled taps, τ, corrected SEM | [`levels`] | rewritten (atomically) after every level |
+//! | `run.json` | versions, build, config hash, fingerprint, status, counts, wall time, the scene | [`info`] | at the start, each state change, the end |
+//! | `checkpoint.bin` | the state at the last checkpointed tap boundary | [`write_checkpoint`], [`read_checkpoint`] (format: `state::checkpoint`) | every `checkpoint_every` taps, at the end, on interruption |
+//! | `run.lock` | the pid and host of the process working in the directory | [`lock`] | while a run works in it |
+//!
+//! `taps.csv` and `levels.csv` are a pure function of the scene: an interrupted and resumed
+//! run writes the same bytes as an uninterrupted one (statistics are computed from the
+//! printed values, so they do not depend on whether a value was just computed or re-read).
+//! `run.json` carries wall times and is the one output that differs between runs.
+
+pub mod info;
+pub mod levels;
+pub mod lock;
+pub mod taps;
+
+pub use info::RunStatus;
+pub use lock::RunLock;
+
+use crate::num::ScalarKind;
+use crate::scene::Scene;
+use crate::state::checkpoint::{self, CheckpointData, CheckpointError, write_atomic};
+use crate::state::hash::StateHash;
+use core::fmt;
+use std::path::Path;
+
+pub const SCENE_FILE: &str = "scene.toml";
+pub const TAPS_FILE: &str = "taps.csv";
+pub const LEVELS_FILE: &str = "levels.csv";
+pub const RUN_FILE: &str = "run.json";
+pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
+pub const LOCK_FILE: &str = "run.lock";
+/// Files polytap writes into a run directory (all that `--force` removes).
+pub const RUN_FILES: [&str; 10] = [
+    SCENE_FILE,
+    TAPS_FILE,
+    LEVELS_FILE,
+    RUN_FILE,
+    CHECKPOINT_FILE,
+    // What `write_atomic` leaves if killed mid-write.
+    "scene.tmp",
+    "taps.tmp",
+    "levels.tmp",
+    "run.tmp",
+    "checkpoint.tmp",
+];
+
+/// Why a run could not go on.
+#[derive(Debug)]
+pub enum RunError {
+    /// A user mistake: bad scene, existing directory, bad checkpoint. Nothing was changed.
+    Input(String),
+    /// The simulation or the file system failed during the run.
+    Failed(String),
+}
+
+impl fmt::Display for RunError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            RunError::Input(m) | RunError::Failed(m) => f.write_str(m),
+        }
+    }
+}
+
+impl std::error::Error for RunError {}
+
+/// Checkpoint problems surface as input errors (the user pointed at a bad file).
+impl From<CheckpointError> for RunError {
+    fn from(e: CheckpointError) -> Self {
+        RunError::Input(e.to_string())
+    }
+}
+
+pub(crate) fn io_failed(what: &str, path: &Path, e: std::io::Error) -> RunError {
+    RunError::Failed(format!("{what} {}: {e}", path.display()))
+}
+
+/// The version string that goes into fingerprints and run.json.
+pub fn polytap_version() -> &'static str {
+    env!("CARGO_PKG_VERSION")
+}
+
+/// BLAKE3 of the resolved scene TOML, 32 hex digits: identifies a configuration.
+pub fn config_hash(scene: &Scene) -> String {
+    StateHash::of(scene.to_toml().as_bytes()).to_string()
+}
+
+/// The determinism fingerprint of a run: what must match for a checkpoint to be resumed.
+pub fn fingerprint(scene: &Scene) -> String {
+    let q = match scene.scalar_kind() {
+        ScalarKind::Fixed => "Q32.32",
+        ScalarKind::F64 => "f64",
+    };
+    format!(
+        "polytap {}; {q}; state encoding v{}; config {}",
+        polytap_version(),
+        crate::state::hash::STATE_ENCODING_VERSION,
+        config_hash(scene)
+    )
+}
+
+/// The resolved scene of an existing run directory.
+pub fn read_scene(dir: &Path) -> Result<Scene, RunError> {
+    let path = dir.join(SCENE_FILE);
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        RunError::Input(format!(
+            "{} is not a run directory: cannot read {}: {e}",
+            dir.display(),
+            path.display()
+        ))
+    })?;
+    Scene::from_toml(&text).map_err(|e| RunError::Input(format!("{}: {e}", path.display())))
+}
+
+/// The checks a new run makes before it places its particles (read-only): `dir` is not a
+/// file, no other run holds it, and without `force` it holds no run.
+pub fn check_new(dir: &Path, force: bool) -> Result<(), RunError> {
+    refuse_non_directory(dir)?;
+    if dir.is_dir() {
+        RunLock::check(dir)?;
+        if !force {
+            refuse_existing_run(dir)?;
+        }
+    }
+    Ok(())
+}
+
+/// Create (or, with `force`, clear) the run directory, lock it, and write the resolved scene
+/// and the taps.csv header. Problems with the directory are the user's (`--out`): input errors.
+/// A start that fails leaves nothing behind (not even the directory, if it created it).
+pub fn create(dir: &Path, scene: &Scene, force: bool) -> Result<RunLock, RunError> {
+    refuse_non_directory(dir)?;
+    let created = !dir.exists();
+    if created {
+        std::fs::create_dir_all(dir).map_err(|e| {
+            RunError::Input(format!(
+                "cannot create the run directory {}: {e}; choose another --out",
+                dir.display()
+            ))
+        })?;
+    }
+    let undo = |lock: RunLock| {
+        for f in [SCENE_FILE, "scene.tmp", TAPS_FILE, "taps.tmp"] {
+            let _ = std::fs::remove_file(dir.join(f));
+        }
+        drop(lock);
+        if created {
+            let _ = std::fs::remove_dir(dir);
+        }
+    };
+    let lock = match RunLock::acquire(dir) {
+        Ok(l) => l,
+        Err(e) => {
+            if created {
+                let _ = std::fs::remove_dir(dir);
+            }
+            return Err(e);
+        }
+    };
+    if let Err(e) = clear(dir, force) {
+        drop(lock);
+        return Err(e);
+    }
+    let written = write_atomic(&dir.join(SCENE_FILE), scene.to_toml().as_bytes())
+        .map_err(|e| (SCENE_FILE, e))
+        .and_then(|()| taps::create(dir).map_err(|e| (TAPS_FILE, e)));
+    if let Err((file, e)) = written {
+        undo(lock);
+        let msg = format!("cannot write {}: {e}", dir.join(file).display());
+        // A directory the user cannot write to is theirs to fix; a full or failing disk is the
+        // environment's.
+        return Err(match e.kind() {
+            std::io::ErrorKind::PermissionDenied | std::io::ErrorKind::ReadOnlyFilesystem => {
+                RunError::Input(format!("{msg}; choose another --out"))
+            }
+            _ => RunError::Failed(msg),
+        });
+    }
+    Ok(lock)
+}
+
+/// Clear polytap's files from an existing run directory (`--force`), or refuse it when it
+/// holds a run and `force` is off.
+fn clear(dir: &Path, force: bool) -> Result<(), RunError> {
+    if !force {
+        return refuse_existing_run(dir);
+    }
+    for p in RUN_FILES.iter().map(|f| dir.join(f)).filter(|p| p.exists()) {
+        std::fs::remove_file(&p)
+            .map_err(|e| RunError::Input(format!("--force cannot remove {}: {e}", p.display())))?;
+    }
+    Ok(())
+}
+
+/// Refuse a `--out` that exists and is not a directory.
+fn refuse_non_directory(dir: &Path) -> Result<(), RunError> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(RunError::Input(format!(
+            "{} exists and is not a directory; choose another --out",
+            dir.display()
+        )));
+    }
+    Ok(())
+}
+
+/// Refuse a directory that holds polytap's files (without `--force`).
+fn refuse_existing_run(dir: &Path) -> Result<(), RunError> {
+    match RUN_FILES.iter().find(|f| dir.join(f).exists()) {
+        Some(f) => Err(RunError::Input(format!(
+            "{} already holds a run (found {f}); use --resume to continue it, or --force to replace it",
+            dir.display()
+        ))),
+        None => Ok(()),
+    }
+}
+
+/// Write the run's checkpoint (atomically), stamped with its fingerprint.
+pub fn write_checkpoint(dir: &Path, fp: &str, data: &CheckpointData) -> Result<(), RunError> {
+    let path = dir.join(CHECKPOINT_FILE);
+    write_atomic(&path, &checkpoint::encode(data, fp))
+        .map_err(|e| io_failed("cannot write", &path, e))
+}
+
+/// The checkpoint a resumed run of `scene` in `dir` continues from: `None` if the run stopped
+/// before its first checkpoint (then taps.csv must have no rows — else the checkpoint was
+/// lost, and starting over would silently throw the rows away). A checkpoint of another
+/// build, scalar or scene is refused with the reason.
+pub fn read_checkpoint(dir: &Path, scene: &Scene) -> Result<Option<CheckpointData>, RunError> {
+    let path = dir.join(CHECKPOINT_FILE);
+    match std::fs::read(&path) {
+        Ok(bytes) => {
+            let data = checkpoint::decode(&bytes, &fingerprint(scene))
+                .map_err(|e| RunError::Input(format!("{}: {e}", path.display())))?;
+            if data.scene_toml != scene.to_toml() {
+                return Err(RunError::Input(format!(
+                    "{}: the checkpoint belongs to a different scene than {}",
+                    path.display(),
+                    dir.join(SCENE_FILE).display()
+                )));
+            }
+            Ok(Some(data))
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            let rows = taps::read(dir)?.len();
+            if rows > 0 {
+                return Err(RunError::Input(format!(
+                    "{} is missing but {} has {rows} rows: the run cannot continue from tap {rows}; \
+                     restore the checkpoint, or start again with --force (which discards the rows)",
+                    path.display(),
+                    dir.join(TAPS_FILE).display()
+                )));
+            }
+            Ok(None)
+        }
+        Err(e) => Err(RunError::Input(format!(
+            "cannot read the checkpoint {}: {e}",
+            path.display()
+        ))),
+    }
+}

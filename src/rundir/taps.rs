@@ -1,0 +1,266 @@
+//! `taps.csv`: one row per tap, appended after every tap — the one place that writes and
+//! reads it. Columns (the header names them; readers find columns by name, so a column added
+//! later does not break an old reader, and a missing one is named in the error):
+//!
+//! `tap,gamma,branch,level,phi,phi_area,height,steps,settled,hash`
+//!
+//! Values are printed with fixed decimals (Γ 4, φ and φ_area 10, H 6); statistics are computed
+//! from the printed values read back, so a resumed run writes the same bytes as an
+//! uninterrupted one.
+#![allow(clippy::float_arithmetic)]
+
+use super::{RunError, TAPS_FILE, io_failed};
+use crate::protocol::schedule::{Branch, format_gamma};
+use crate::protocol::session::TapRecord;
+use crate::state::checkpoint::write_atomic;
+use std::fs::{File, OpenOptions};
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+
+pub const TAPS_HEADER: &str = "tap,gamma,branch,level,phi,phi_area,height,steps,settled,hash";
+
+/// The columns every taps.csv has, in the order this version writes them.
+const COLUMNS: [&str; 10] = [
+    "tap", "gamma", "branch", "level", "phi", "phi_area", "height", "steps", "settled", "hash",
+];
+
+/// One row of taps.csv.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TapRow {
+    pub tap: u64,
+    pub gamma: f64,
+    pub branch: Branch,
+    pub level: usize,
+    pub phi: f64,
+    pub phi_area: f64,
+    pub height: f64,
+    pub steps: u64,
+    pub settled: bool,
+    pub hash: String,
+    /// The row as written (without its newline).
+    pub line: String,
+}
+
+/// The number as it is printed, read back: statistics use exactly the printed values.
+fn printed(x: f64, decimals: usize) -> (String, f64) {
+    let s = format!("{x:.decimals$}");
+    let v = s.parse().expect("a formatted float parses");
+    (s, v)
+}
+
+impl TapRow {
+    /// The row a session's tap record is written as (its values as printed).
+    pub fn of(r: &TapRecord) -> TapRow {
+        let (phi_s, phi) = printed(r.packing.phi, 10);
+        let (area_s, phi_area) = printed(r.packing.phi_area, 10);
+        let (height_s, height) = printed(r.packing.height, 6);
+        let gamma_s = format_gamma(r.gamma);
+        let hash = r.hash.to_string();
+        let line = format!(
+            "{},{gamma_s},{},{},{phi_s},{area_s},{height_s},{},{},{hash}",
+            r.tap, r.branch, r.level, r.steps, r.settled
+        );
+        TapRow {
+            tap: r.tap,
+            gamma: gamma_s.parse().expect("a formatted float parses"),
+            branch: r.branch,
+            level: r.level,
+            phi,
+            phi_area,
+            height,
+            steps: r.steps,
+            settled: r.settled,
+            hash,
+            line,
+        }
+    }
+
+    /// A column of a row this version wrote (e.g. "phi"), exactly as printed.
+    pub fn field(&self, column: &str) -> &str {
+        COLUMNS
+            .iter()
+            .position(|c| *c == column)
+            .and_then(|k| self.line.split(',').nth(k))
+            .unwrap_or("")
+    }
+}
+
+/// Where each column is in a file's rows, from its header.
+struct Layout([usize; COLUMNS.len()]);
+
+impl Layout {
+    fn of(header: &str, path: &Path) -> Result<Layout, RunError> {
+        let names: Vec<&str> = header.trim_end().split(',').collect();
+        let mut idx = [0; COLUMNS.len()];
+        for (slot, want) in idx.iter_mut().zip(COLUMNS) {
+            *slot = names.iter().position(|n| *n == want).ok_or_else(|| {
+                RunError::Input(format!(
+                    "{}: the header has no column '{want}' (expected: {TAPS_HEADER})",
+                    path.display()
+                ))
+            })?;
+        }
+        Ok(Layout(idx))
+    }
+
+    fn parse(&self, line: &str) -> Option<TapRow> {
+        let f: Vec<&str> = line.split(',').collect();
+        let get = |k: usize| f.get(self.0[k]).copied();
+        Some(TapRow {
+            tap: get(0)?.parse().ok()?,
+            gamma: get(1)?.parse().ok()?,
+            branch: Branch::parse(get(2)?)?,
+            level: get(3)?.parse().ok()?,
+            phi: get(4)?.parse().ok()?,
+            phi_area: get(5)?.parse().ok()?,
+            height: get(6)?.parse().ok()?,
+            steps: get(7)?.parse().ok()?,
+            settled: get(8)?.parse().ok()?,
+            hash: get(9)?.to_string(),
+            line: line.to_string(),
+        })
+    }
+}
+
+/// All rows of the taps.csv in `dir` (a missing file has none). A partial last line (a crash
+/// while writing) is dropped: that tap is redone on resume.
+pub fn read(dir: &Path) -> Result<Vec<TapRow>, RunError> {
+    read_file(&dir.join(TAPS_FILE))
+}
+
+/// All rows of a taps.csv file (see [`read`]).
+pub fn read_file(path: &Path) -> Result<Vec<TapRow>, RunError> {
+    let f = match File::open(path) {
+        Ok(f) => f,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(io_failed("cannot read", path, e)),
+    };
+    let mut lines = BufReader::new(f).lines();
+    let layout = match lines.next() {
+        None => return Ok(Vec::new()),
+        Some(h) => Layout::of(&h.map_err(|e| io_failed("cannot read", path, e))?, path)?,
+    };
+    let mut rows = Vec::new();
+    for line in lines {
+        let line = line.map_err(|e| io_failed("cannot read", path, e))?;
+        if line.is_empty() {
+            continue;
+        }
+        match layout.parse(&line) {
+            Some(r) => rows.push(r),
+            None => break,
+        }
+    }
+    Ok(rows)
+}
+
+/// Keep the header and the rows of taps `1..=taps_done` (the rest is redone bit-exactly).
+pub fn truncate(dir: &Path, taps_done: u64) -> Result<(), RunError> {
+    let path = dir.join(TAPS_FILE);
+    let rows = read_file(&path)?;
+    let mut out = format!("{TAPS_HEADER}\n");
+    for r in rows.iter().filter(|r| r.tap <= taps_done) {
+        out.push_str(&r.line);
+        out.push('\n');
+    }
+    let kept = rows.iter().filter(|r| r.tap <= taps_done).count() as u64;
+    if kept != taps_done {
+        return Err(RunError::Input(format!(
+            "{} has {kept} rows up to tap {taps_done} but the checkpoint is at tap {taps_done}; the run directory was edited",
+            path.display()
+        )));
+    }
+    write_atomic(&path, out.as_bytes()).map_err(|e| io_failed("cannot write", &path, e))
+}
+
+/// A new taps.csv: the header only.
+pub fn create(dir: &Path) -> std::io::Result<()> {
+    write_atomic(&dir.join(TAPS_FILE), format!("{TAPS_HEADER}\n").as_bytes())
+}
+
+/// Appends rows to an existing taps.csv.
+pub struct Appender {
+    file: File,
+    path: PathBuf,
+}
+
+impl Appender {
+    pub fn open(dir: &Path) -> Result<Appender, RunError> {
+        let path = dir.join(TAPS_FILE);
+        let file = OpenOptions::new()
+            .append(true)
+            .open(&path)
+            .map_err(|e| io_failed("cannot open", &path, e))?;
+        Ok(Appender { file, path })
+    }
+
+    pub fn append(&mut self, row: &TapRow) -> Result<(), RunError> {
+        self.file
+            .write_all(format!("{}\n", row.line).as_bytes())
+            .map_err(|e| io_failed("cannot append to", &self.path, e))
+    }
+
+    /// Make the rows so far durable (before a checkpoint that counts them is written).
+    pub fn sync(&mut self) -> Result<(), RunError> {
+        self.file
+            .sync_data()
+            .map_err(|e| io_failed("cannot sync", &self.path, e))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(name: &str) -> PathBuf {
+        let d = std::env::temp_dir()
+            .join(format!("polytap-rundir-taps-{}", std::process::id()))
+            .join(name);
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    const ROW: &str = "1,4.0000,down,0,0.7812345678,0.7798765432,51.234567,812,true,0123456789abcdef0123456789abcdef";
+
+    #[test]
+    fn rows_are_read_by_column_name_whatever_the_order_or_extra_columns() {
+        let d = scratch("order");
+        std::fs::write(d.join(TAPS_FILE), format!("{TAPS_HEADER}\n{ROW}\n")).unwrap();
+        let plain = read(&d).unwrap();
+        assert_eq!(plain.len(), 1);
+        assert_eq!(plain[0].phi, 0.7812345678);
+        assert_eq!(plain[0].steps, 812);
+        assert_eq!(plain[0].field("height"), "51.234567");
+        // The same row with the columns reversed and a column this version does not know.
+        let names: Vec<&str> = TAPS_HEADER.split(',').rev().collect();
+        let values: Vec<&str> = ROW.split(',').rev().collect();
+        std::fs::write(
+            d.join(TAPS_FILE),
+            format!("extra,{}\nx,{}\n", names.join(","), values.join(",")),
+        )
+        .unwrap();
+        let other = read(&d).unwrap();
+        let strip = |r: &TapRow| TapRow {
+            line: String::new(),
+            ..r.clone()
+        };
+        assert_eq!(strip(&other[0]), strip(&plain[0]));
+    }
+
+    #[test]
+    fn a_missing_column_is_named_and_a_partial_last_row_is_dropped() {
+        let d = scratch("missing");
+        let header = TAPS_HEADER.replace(",settled", "");
+        let row: Vec<&str> = ROW.split(',').filter(|f| *f != "true").collect();
+        std::fs::write(d.join(TAPS_FILE), format!("{header}\n{}\n", row.join(","))).unwrap();
+        let e = read(&d).unwrap_err().to_string();
+        assert!(e.contains("no column 'settled'"), "{e}");
+        std::fs::write(
+            d.join(TAPS_FILE),
+            format!("{TAPS_HEADER}\n{ROW}\n2,4.0000,do"),
+        )
+        .unwrap();
+        assert_eq!(read(&d).unwrap().len(), 1);
+    }
+}
