@@ -274,7 +274,8 @@ impl<S: Scalar> WorldConfig<S> {
         }
     }
 
-    /// Check every value; the error names the parameter and says what is allowed.
+    /// Check every value; the error names the parameter and says what is allowed. The
+    /// solver's knobs here, the rest in `validate_world`.
     pub fn validate(&self) -> Result<(), ConfigError> {
         let z = S::ZERO;
         let bad = |name: &'static str, value: S, allowed: &'static str| {
@@ -342,6 +343,19 @@ impl<S: Scalar> WorldConfig<S> {
         if s.max_rotation <= z || s.max_rotation > S::PI {
             return bad("solver.max_rotation", s.max_rotation, "0 < value ≤ π");
         }
+        self.validate_world()
+    }
+
+    /// Materials, gravity, the box, the rest criterion, density and the state bounds.
+    fn validate_world(&self) -> Result<(), ConfigError> {
+        let z = S::ZERO;
+        let bad = |name: &'static str, value: S, allowed: &'static str| {
+            Err(ConfigError {
+                name,
+                value: value.to_f64(),
+                allowed,
+            })
+        };
         for (name, m) in [
             (
                 "materials.particle_particle",

@@ -5,38 +5,51 @@
 
 /// `println!` for polytap's own output: a closed or full stdout ends the process with one line
 /// on stderr and exit 1 (`cli::say_line`), never a panic.
+#[cfg(feature = "app")]
 macro_rules! say {
     ($($t:tt)*) => { $crate::cli::say_line(format_args!($($t)*)) };
 }
 
 pub mod broadphase;
+#[cfg(feature = "app")]
 pub mod cli;
+#[cfg(feature = "app")]
 pub mod closed_form;
 pub mod collide;
 pub mod config;
 pub mod constraint;
 pub mod contact;
 pub mod container;
+#[cfg(feature = "app")]
 pub mod estimate;
 #[doc(hidden)]
 pub mod fuzzing;
+#[cfg(feature = "app")]
 pub mod golden;
 pub mod measure;
 pub mod num;
+#[cfg(feature = "app")]
 pub mod progress;
 pub mod protocol;
+#[cfg(feature = "app")]
 pub mod report;
+#[cfg(feature = "app")]
 pub mod reproduce;
 pub mod rng;
+#[cfg(feature = "app")]
 pub mod run;
+#[cfg(feature = "app")]
 pub mod rundir;
 pub mod scene;
 pub mod scenes;
 pub mod shape;
+#[cfg(feature = "app")]
 pub mod slurm;
 pub mod soft;
 pub mod solver;
 pub mod state;
+#[cfg(feature = "app")]
 pub mod sweep;
+#[cfg(feature = "app")]
 pub mod tradeoff;
 pub mod world;

@@ -403,6 +403,24 @@ impl Scene {
                 "\"fixed\" or \"f64\"",
             ));
         }
+        self.validate_particles_and_box()?;
+        self.validate_gravity_and_materials()?;
+        self.validate_solver()?;
+        self.validate_soft_step()?;
+        self.validate_protocol()?;
+        // The engine-level checks too, so nothing reaches the world unvalidated.
+        self.world_config::<Fx>()
+            .validate()
+            .map_err(|e| SceneError {
+                message: e.to_string(),
+            })?;
+        self.shape::<Fx>()
+            .map_err(|e| SceneError::key("particles", e, "see the message"))?;
+        self.validate_ranges()
+    }
+
+    /// particles.* and box.*: the shape, the sizes, and a box wider than one particle.
+    fn validate_particles_and_box(&self) -> Result<(), SceneError> {
         let p = &self.particles;
         match &p.shape {
             ShapeSpec::Sides(n)
@@ -453,6 +471,11 @@ impl Scene {
                 "wider than one particle (2·(radius + skin + wall_skin)), at most 100000",
             ));
         }
+        Ok(())
+    }
+
+    /// gravity.* (pointing down) and materials.*.
+    fn validate_gravity_and_materials(&self) -> Result<(), SceneError> {
         finite_in("gravity.x", self.gravity.x, -1000.0, 1000.0)?;
         finite_in("gravity.y", self.gravity.y, -1000.0, 1000.0)?;
         // The pile rests on the floor and a tap lifts the box against gravity: gravity must
@@ -481,6 +504,12 @@ impl Scene {
                 1.0,
             )?;
         }
+        Ok(())
+    }
+
+    /// The time step and Box2D 2.x's knobs (solver.*, except the soft step's).
+    fn validate_solver(&self) -> Result<(), SceneError> {
+        let p = &self.particles;
         let s = &self.solver;
         if !(s.dt.is_finite() && s.dt > 0.0 && s.dt <= 1.0) {
             return Err(SceneError::key(
@@ -525,6 +554,12 @@ impl Scene {
                 "0 < value ≤ π",
             ));
         }
+        Ok(())
+    }
+
+    /// solver.kind and the soft step's knobs (refused under "box2d_2x").
+    fn validate_soft_step(&self) -> Result<(), SceneError> {
+        let (p, s) = (&self.particles, &self.solver);
         if !SOLVER_KINDS.contains(&s.kind.as_str()) {
             return Err(SceneError::key(
                 "solver.kind",
@@ -570,6 +605,11 @@ impl Scene {
         if let Some(slop) = s.push_out_slop {
             finite_in("solver.push_out_slop", slop, 0.0, p.radius)?;
         }
+        Ok(())
+    }
+
+    /// rest.*, preparation.* and protocol.* (the schedule).
+    fn validate_protocol(&self) -> Result<(), SceneError> {
         finite_in("rest.linear", self.rest.linear, 0.0, 1000.0)?;
         finite_in("rest.angular", self.rest.angular, 0.0, 1000.0)?;
         finite_in("rest.duration", self.rest.duration, 0.0, 1000.0)?;
@@ -642,15 +682,7 @@ impl Scene {
                 }
             }
         }
-        // The engine-level checks too, so nothing reaches the world unvalidated.
-        self.world_config::<Fx>()
-            .validate()
-            .map_err(|e| SceneError {
-                message: e.to_string(),
-            })?;
-        self.shape::<Fx>()
-            .map_err(|e| SceneError::key("particles", e, "see the message"))?;
-        self.validate_ranges()
+        Ok(())
     }
 
     /// The checks derived from what the engine forms from the scene, so that a scene that

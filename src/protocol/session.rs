@@ -7,6 +7,21 @@
 //! The session is a pure function of its scene (and, after [`Session::restore`], of the
 //! checkpoint): the records, the hashes and the state at every tap boundary are the same
 //! whoever drives it.
+//!
+//! ```
+//! use polytap::num::Fx;
+//! use polytap::protocol::session::{Session, TapEnd};
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let scene = polytap::scene::Scene::preset("tiny")?; // 30 pentagons, 6 taps
+//! let mut s = Session::<Fx>::new(&scene)?;
+//! s.settle(None)?;
+//! while let TapEnd::Tap(r) = s.tap(None)? {
+//!     println!("tap {} Γ {} φ {:.4} {}", r.tap, r.gamma, r.packing.phi, r.hash);
+//! }
+//! assert_eq!(s.taps_done(), 6);
+//! # Ok(())
+//! # }
+//! ```
 
 use crate::measure::{self, PackingFraction};
 use crate::num::{Fx, Scalar};

@@ -605,150 +605,26 @@ pub fn aggregate(
     probes: &[Option<ProbeResult>],
 ) -> Tradeoff {
     let r = design.reference();
-    let of = |cell: &Cell| -> Vec<&UnitResult> {
-        let id = cell.id();
-        let mut v: Vec<&UnitResult> = units.iter().filter(|u| u.cell == id).collect();
-        v.sort_by_key(|u| u.pile);
-        v
-    };
-    // Per pile index (0..K), the φ values at Γ index gi, or empty when missing or failed.
-    let by_pile = |us: &[&UnitResult], gi: usize, area: bool| -> Vec<Vec<f64>> {
-        (0..design.piles)
-            .map(|k| {
-                us.iter()
-                    .find(|u| u.pile == k && u.failed.is_none())
-                    .map(|u| {
-                        if area {
-                            u.phi_area[gi].clone()
-                        } else {
-                            u.phi[gi].clone()
-                        }
-                    })
-                    .unwrap_or_default()
-            })
-            .collect()
-    };
-    let ref_units = of(&design.cells[r]);
+    let ref_units = units_of(units, &design.cells[r]);
     let mut cells: Vec<CellResult> = design
         .cells
         .iter()
         .enumerate()
         .map(|(ci, cell)| {
-            let us = of(cell);
-            let failed = us.iter().find_map(|u| u.failed.clone());
-            let ok: Vec<&UnitResult> = us.iter().copied().filter(|u| u.failed.is_none()).collect();
-            let taps: usize = us.iter().map(|u| u.taps).sum();
-            let steps: u64 = us.iter().map(|u| u.steps).sum();
-            let ms: f64 = us.iter().map(|u| u.tap_ms).sum();
-            let per_pile_ms: Vec<f64> = us
-                .iter()
-                .filter(|u| u.taps > 0)
-                .map(|u| u.tap_ms / u.taps as f64)
-                .collect();
-            let points: usize = us.iter().map(|u| u.overlap_points).sum();
-            let gammas = design
-                .gammas
-                .iter()
-                .enumerate()
-                .map(|(gi, &gamma)| {
-                    let (p, pa) = (by_pile(&us, gi, false), by_pile(&us, gi, true));
-                    let (q, qa) = (
-                        by_pile(&ref_units, gi, false),
-                        by_pile(&ref_units, gi, true),
-                    );
-                    GammaResult {
-                        gamma,
-                        phi: stats::ensemble_mean(&p),
-                        phi_area: stats::ensemble_mean(&pa),
-                        error: stats::paired_difference(&p, &q),
-                        error_area: stats::paired_difference(&pa, &qa),
-                        delta_phi: stats::pooled_std(&p),
-                        excess_over_paper: Interval::default(),
-                    }
-                })
-                .collect();
-            CellResult {
-                cell: cell.clone(),
-                label: cell.label(),
-                piles: us.iter().filter(|u| u.failed.is_none()).count(),
-                failed,
-                ms_per_tap: stats::mean_interval(&per_pile_ms),
-                ms_per_step: if steps > 0 { ms / steps as f64 } else { 0.0 },
-                steps_per_tap: steps as f64 / taps.max(1) as f64,
-                steps_per_tap_ci: stats::mean_interval(
-                    &ok.iter()
-                        .filter(|u| u.taps > 0)
-                        .map(|u| u.steps as f64 / u.taps as f64)
-                        .collect::<Vec<_>>(),
-                ),
-                overlap_mean_ci: stats::mean_interval(
-                    &ok.iter()
-                        .filter(|u| u.overlap_points > 0)
-                        .map(|u| u.overlap_sum / u.overlap_points as f64)
-                        .collect::<Vec<_>>(),
-                ),
-                overlap_max_ci: stats::mean_interval(
-                    &ok.iter().map(|u| u.overlap_max).collect::<Vec<_>>(),
-                ),
-                taps,
-                capped: us.iter().map(|u| u.capped).sum(),
-                gammas,
-                overlap_mean: if points > 0 {
-                    us.iter().map(|u| u.overlap_sum).sum::<f64>() / points as f64
-                } else {
-                    0.0
-                },
-                overlap_max: us.iter().map(|u| u.overlap_max).fold(0.0, f64::max),
-                energy_drift: us.iter().find(|u| u.pile == 0).and_then(|u| u.energy_drift),
-                settle_steps: {
-                    let ok: Vec<f64> = us
-                        .iter()
-                        .filter(|u| u.failed.is_none())
-                        .map(|u| u.settle_steps as f64)
-                        .collect();
-                    ok.iter().sum::<f64>() / ok.len().max(1) as f64
-                },
-                probes: probes.get(ci).cloned().flatten().and_then(|p| p.probes),
-                probes_failed: probes.get(ci).cloned().flatten().and_then(|p| p.failed),
-                is_reference: ci == r,
-                is_paper: cell.is_paper(),
-                within_paper: None,
-            }
+            let probe = probes.get(ci).cloned().flatten();
+            let mut c = cell_result(design, cell, &units_of(units, cell), &ref_units, probe);
+            c.is_reference = ci == r;
+            c
         })
         .collect();
-    // Equal accuracy: at no Γ significantly further from the reference than the paper
-    // setting (the interval of |e_c| − |e_paper| does not lie wholly above 0).
     if let Some(p) = design.cells.iter().position(Cell::is_paper) {
-        let paper_units = of(&design.cells[p]);
-        let paper_err: Vec<f64> = cells[p].gammas.iter().map(|g| g.error.mean).collect();
-        for (ci, cell) in design.cells.iter().enumerate() {
-            let us = of(cell);
-            let c = &mut cells[ci];
-            for (gi, g) in c.gammas.iter_mut().enumerate() {
-                g.excess_over_paper = stats::paired_excess(
-                    &by_pile(&us, gi, false),
-                    &by_pile(&paper_units, gi, false),
-                    &by_pile(&ref_units, gi, false),
-                    g.error.mean,
-                    paper_err[gi],
-                );
-            }
-            let ok = c.failed.is_none()
-                && c.capped == 0
-                && c.piles == design.piles
-                && c.gammas.iter().all(|g| {
-                    g.error.is_determined()
-                        && g.excess_over_paper.is_determined()
-                        && g.excess_over_paper.lo() <= 0.0
-                });
-            c.within_paper = Some(ok);
-        }
+        mark_within_paper(design, units, &mut cells, p, &ref_units);
     }
     let contrasts = contrast_pairs()
         .into_iter()
         .filter(|(_, a, b)| design.cells.contains(a) && design.cells.contains(b))
         .map(|(what, a, b)| {
-            let (ua, ub) = (of(&a), of(&b));
+            let (ua, ub) = (units_of(units, &a), units_of(units, &b));
             Contrast {
                 what: what.into(),
                 a: a.label(),
@@ -758,13 +634,11 @@ pub fn aggregate(
                     .iter()
                     .enumerate()
                     .map(|(gi, &g)| {
-                        (
-                            g,
-                            stats::paired_difference(
-                                &by_pile(&ua, gi, false),
-                                &by_pile(&ub, gi, false),
-                            ),
-                        )
+                        let (pa, pb) = (
+                            by_pile(design, &ua, gi, false),
+                            by_pile(design, &ub, gi, false),
+                        );
+                        (g, stats::paired_difference(&pa, &pb))
                     })
                     .collect(),
             }
@@ -774,6 +648,148 @@ pub fn aggregate(
         design: design.clone(),
         cells,
         contrasts,
+    }
+}
+
+/// A cell's units, by pile.
+fn units_of<'a>(units: &'a [UnitResult], cell: &Cell) -> Vec<&'a UnitResult> {
+    let id = cell.id();
+    let mut v: Vec<&UnitResult> = units.iter().filter(|u| u.cell == id).collect();
+    v.sort_by_key(|u| u.pile);
+    v
+}
+
+/// Per pile index (0..K), the φ (or φ_area) values at Γ index `gi`, or empty when the pile is
+/// missing or failed.
+fn by_pile(design: &Design, us: &[&UnitResult], gi: usize, area: bool) -> Vec<Vec<f64>> {
+    (0..design.piles)
+        .map(|k| {
+            us.iter()
+                .find(|u| u.pile == k && u.failed.is_none())
+                .map(|u| {
+                    if area {
+                        u.phi_area[gi].clone()
+                    } else {
+                        u.phi[gi].clone()
+                    }
+                })
+                .unwrap_or_default()
+        })
+        .collect()
+}
+
+/// One cell's results from its units (`within_paper` and `is_reference` are set by the caller).
+fn cell_result(
+    design: &Design,
+    cell: &Cell,
+    us: &[&UnitResult],
+    ref_units: &[&UnitResult],
+    probe: Option<ProbeResult>,
+) -> CellResult {
+    let failed = us.iter().find_map(|u| u.failed.clone());
+    let ok: Vec<&UnitResult> = us.iter().copied().filter(|u| u.failed.is_none()).collect();
+    let taps: usize = us.iter().map(|u| u.taps).sum();
+    let steps: u64 = us.iter().map(|u| u.steps).sum();
+    let ms: f64 = us.iter().map(|u| u.tap_ms).sum();
+    let per_pile_ms: Vec<f64> = us
+        .iter()
+        .filter(|u| u.taps > 0)
+        .map(|u| u.tap_ms / u.taps as f64)
+        .collect();
+    let points: usize = us.iter().map(|u| u.overlap_points).sum();
+    let interval = |f: &dyn Fn(&UnitResult) -> Option<f64>| {
+        stats::mean_interval(&ok.iter().filter_map(|u| f(u)).collect::<Vec<_>>())
+    };
+    let gammas = design
+        .gammas
+        .iter()
+        .enumerate()
+        .map(|(gi, &gamma)| {
+            let (p, pa) = (
+                by_pile(design, us, gi, false),
+                by_pile(design, us, gi, true),
+            );
+            let (q, qa) = (
+                by_pile(design, ref_units, gi, false),
+                by_pile(design, ref_units, gi, true),
+            );
+            GammaResult {
+                gamma,
+                phi: stats::ensemble_mean(&p),
+                phi_area: stats::ensemble_mean(&pa),
+                error: stats::paired_difference(&p, &q),
+                error_area: stats::paired_difference(&pa, &qa),
+                delta_phi: stats::pooled_std(&p),
+                excess_over_paper: Interval::default(),
+            }
+        })
+        .collect();
+    let settle: Vec<f64> = ok.iter().map(|u| u.settle_steps as f64).collect();
+    CellResult {
+        cell: cell.clone(),
+        label: cell.label(),
+        piles: ok.len(),
+        failed,
+        ms_per_tap: stats::mean_interval(&per_pile_ms),
+        ms_per_step: if steps > 0 { ms / steps as f64 } else { 0.0 },
+        steps_per_tap: steps as f64 / taps.max(1) as f64,
+        steps_per_tap_ci: interval(&|u| (u.taps > 0).then(|| u.steps as f64 / u.taps as f64)),
+        overlap_mean_ci: interval(&|u| {
+            (u.overlap_points > 0).then(|| u.overlap_sum / u.overlap_points as f64)
+        }),
+        overlap_max_ci: interval(&|u| Some(u.overlap_max)),
+        taps,
+        capped: us.iter().map(|u| u.capped).sum(),
+        gammas,
+        overlap_mean: if points > 0 {
+            us.iter().map(|u| u.overlap_sum).sum::<f64>() / points as f64
+        } else {
+            0.0
+        },
+        overlap_max: us.iter().map(|u| u.overlap_max).fold(0.0, f64::max),
+        energy_drift: us.iter().find(|u| u.pile == 0).and_then(|u| u.energy_drift),
+        settle_steps: settle.iter().sum::<f64>() / settle.len().max(1) as f64,
+        probes: probe.clone().and_then(|p| p.probes),
+        probes_failed: probe.and_then(|p| p.failed),
+        is_reference: false,
+        is_paper: cell.is_paper(),
+        within_paper: None,
+    }
+}
+
+/// Equal accuracy: at no Γ significantly further from the reference than the paper setting
+/// (cell `p`) — the interval of |e_c| − |e_paper| does not lie wholly above 0 — with every pile
+/// done and no tap capped.
+fn mark_within_paper(
+    design: &Design,
+    units: &[UnitResult],
+    cells: &mut [CellResult],
+    p: usize,
+    ref_units: &[&UnitResult],
+) {
+    let paper_units = units_of(units, &design.cells[p]);
+    let paper_err: Vec<f64> = cells[p].gammas.iter().map(|g| g.error.mean).collect();
+    for (ci, cell) in design.cells.iter().enumerate() {
+        let us = units_of(units, cell);
+        let c = &mut cells[ci];
+        for (gi, g) in c.gammas.iter_mut().enumerate() {
+            g.excess_over_paper = stats::paired_excess(
+                &by_pile(design, &us, gi, false),
+                &by_pile(design, &paper_units, gi, false),
+                &by_pile(design, ref_units, gi, false),
+                g.error.mean,
+                paper_err[gi],
+            );
+        }
+        let ok = c.failed.is_none()
+            && c.capped == 0
+            && c.piles == design.piles
+            && c.gammas.iter().all(|g| {
+                g.error.is_determined()
+                    && g.excess_over_paper.is_determined()
+                    && g.excess_over_paper.lo() <= 0.0
+            });
+        c.within_paper = Some(ok);
     }
 }
 
@@ -842,59 +858,8 @@ pub fn run(
     progress: &Progress,
 ) -> Result<Option<Tradeoff>, RunError> {
     design.validate().map_err(RunError::Input)?;
-    let stamp = Stamp {
-        engine: engine_id(),
-        design: design.clone(),
-    };
-    let design_path = out.join("design.json");
-    match read_json::<Stamp>(&design_path)? {
-        Some(d) if d == stamp => {}
-        Some(d) if d.design == *design => {
-            return Err(RunError::Input(format!(
-                "{} holds units computed by {}, not by this build ({}); choose another --out",
-                out.display(),
-                d.engine,
-                stamp.engine
-            )));
-        }
-        Some(_) => {
-            return Err(RunError::Input(format!(
-                "{} holds a trade-off of another design; choose another --out, or rerun with the options that made it",
-                out.display()
-            )));
-        }
-        None => {
-            if out.join("tradeoff.json").exists() || out.join("units").exists() {
-                return Err(RunError::Input(format!(
-                    "{} holds trade-off results without design.json; choose another --out",
-                    out.display()
-                )));
-            }
-            write_atomic(
-                &design_path,
-                &(serde_json::to_string_pretty(&stamp).expect("serialises") + "\n"),
-            )?;
-        }
-    }
-    // Pending work: every (cell, pile) without a file, and every cell's probes.
-    let mut pending: Vec<Work> = Vec::new();
-    for (ci, cell) in design.cells.iter().enumerate() {
-        if read_json::<ProbeResult>(&probe_path(out, cell))?.is_none() {
-            pending.push(Work::Probes(ci));
-        }
-        for k in 0..design.piles {
-            match read_json::<UnitResult>(&unit_path(out, cell, k))? {
-                Some(u) if u.cell == cell.id() && u.pile == k => {}
-                Some(_) => {
-                    return Err(RunError::Input(format!(
-                        "{} holds another unit's result; remove it to recompute it",
-                        unit_path(out, cell, k).display()
-                    )));
-                }
-                None => pending.push(Work::Pile(ci, k)),
-            }
-        }
-    }
+    claim_directory(design, out)?;
+    let mut pending = pending_work(design, out)?;
     // Costliest first (the finest δt, then by cell), so no long unit is left for the end;
     // workers take the next unit from one shared counter. The order changes no result.
     let dt = |w: &Work| match *w {
@@ -914,51 +879,7 @@ pub fn run(
                 return;
             }
             let t = std::time::Instant::now();
-            let done = match pending[i] {
-                Work::Probes(ci) => {
-                    let cell = &design.cells[ci];
-                    run_probes(design, cell)
-                        .map_err(|m| RunError::Failed(format!("{}: {m}", cell.label())))
-                        .and_then(|p| {
-                            write_atomic(
-                                &probe_path(out, cell),
-                                &(serde_json::to_string_pretty(&p).expect("serialises") + "\n"),
-                            )?;
-                            Ok(format!(
-                                "{}: closed-form probes{}",
-                                cell.label(),
-                                p.failed
-                                    .map(|f| format!(" — failed: {f}"))
-                                    .unwrap_or_default()
-                            ))
-                        })
-                }
-                Work::Pile(ci, k) => {
-                    let cell = &design.cells[ci];
-                    if cell.scalar == "f64" {
-                        run_unit::<f64>(design, cell, k)
-                    } else {
-                        run_unit::<Fx>(design, cell, k)
-                    }
-                    .map_err(|m| RunError::Failed(format!("{}: {m}", cell.label())))
-                    .and_then(|u| {
-                        write_atomic(
-                            &unit_path(out, cell, k),
-                            &(serde_json::to_string_pretty(&u).expect("serialises") + "\n"),
-                        )?;
-                        Ok(format!(
-                            "{}: pile {k}: {} taps, {:.0} ms/tap{}",
-                            cell.label(),
-                            u.taps,
-                            u.tap_ms / u.taps.max(1) as f64,
-                            u.failed
-                                .map(|f| format!(" — failed: {f}"))
-                                .unwrap_or_default()
-                        ))
-                    })
-                }
-            };
-            match done {
+            match do_work(design, out, pending[i]) {
                 Ok(what) => {
                     if !progress.quiet {
                         eprintln!(
@@ -1000,6 +921,105 @@ pub fn run(
     let t = aggregate(design, &units, &probes);
     table::write_all(&t, out)?;
     Ok(Some(t))
+}
+
+/// Take `out` for `design`: write design.json (the design and this engine), or accept the same
+/// one; refuse another design's, another engine's, or results without a design.json.
+fn claim_directory(design: &Design, out: &Path) -> Result<(), RunError> {
+    let stamp = Stamp {
+        engine: engine_id(),
+        design: design.clone(),
+    };
+    let design_path = out.join("design.json");
+    match read_json::<Stamp>(&design_path)? {
+        Some(d) if d == stamp => Ok(()),
+        Some(d) if d.design == *design => Err(RunError::Input(format!(
+            "{} holds units computed by {}, not by this build ({}); choose another --out",
+            out.display(),
+            d.engine,
+            stamp.engine
+        ))),
+        Some(_) => Err(RunError::Input(format!(
+            "{} holds a trade-off of another design; choose another --out, or rerun with the options that made it",
+            out.display()
+        ))),
+        None => {
+            if out.join("tradeoff.json").exists() || out.join("units").exists() {
+                return Err(RunError::Input(format!(
+                    "{} holds trade-off results without design.json; choose another --out",
+                    out.display()
+                )));
+            }
+            write_atomic(
+                &design_path,
+                &(serde_json::to_string_pretty(&stamp).expect("serialises") + "\n"),
+            )
+        }
+    }
+}
+
+/// Every (cell, pile) without a file, and every cell's probes without one.
+fn pending_work(design: &Design, out: &Path) -> Result<Vec<Work>, RunError> {
+    let mut pending: Vec<Work> = Vec::new();
+    for (ci, cell) in design.cells.iter().enumerate() {
+        if read_json::<ProbeResult>(&probe_path(out, cell))?.is_none() {
+            pending.push(Work::Probes(ci));
+        }
+        for k in 0..design.piles {
+            match read_json::<UnitResult>(&unit_path(out, cell, k))? {
+                Some(u) if u.cell == cell.id() && u.pile == k => {}
+                Some(_) => {
+                    return Err(RunError::Input(format!(
+                        "{} holds another unit's result; remove it to recompute it",
+                        unit_path(out, cell, k).display()
+                    )));
+                }
+                None => pending.push(Work::Pile(ci, k)),
+            }
+        }
+    }
+    Ok(pending)
+}
+
+/// Compute one piece of work and write its file (atomically); a line saying what was done.
+fn do_work(design: &Design, out: &Path, work: Work) -> Result<String, RunError> {
+    let failed = |f: Option<String>| f.map(|f| format!(" — failed: {f}")).unwrap_or_default();
+    match work {
+        Work::Probes(ci) => {
+            let cell = &design.cells[ci];
+            let p = run_probes(design, cell)
+                .map_err(|m| RunError::Failed(format!("{}: {m}", cell.label())))?;
+            write_atomic(
+                &probe_path(out, cell),
+                &(serde_json::to_string_pretty(&p).expect("serialises") + "\n"),
+            )?;
+            Ok(format!(
+                "{}: closed-form probes{}",
+                cell.label(),
+                failed(p.failed)
+            ))
+        }
+        Work::Pile(ci, k) => {
+            let cell = &design.cells[ci];
+            let u = if cell.scalar == "f64" {
+                run_unit::<f64>(design, cell, k)
+            } else {
+                run_unit::<Fx>(design, cell, k)
+            }
+            .map_err(|m| RunError::Failed(format!("{}: {m}", cell.label())))?;
+            write_atomic(
+                &unit_path(out, cell, k),
+                &(serde_json::to_string_pretty(&u).expect("serialises") + "\n"),
+            )?;
+            Ok(format!(
+                "{}: pile {k}: {} taps, {:.0} ms/tap{}",
+                cell.label(),
+                u.taps,
+                u.tap_ms / u.taps.max(1) as f64,
+                failed(u.failed)
+            ))
+        }
+    }
 }
 
 /// Redraw tradeoff.md, tradeoff.csv and the Pareto plot from `dir`'s tradeoff.json.
