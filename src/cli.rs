@@ -774,7 +774,7 @@ fn scene_command(cmd: SceneCommand) -> i32 {
                     schedule.levels.len(),
                     schedule.taps_per_level,
                     schedule.total_taps(),
-                    s.scalar
+                    s.scalar.name()
                 );
                 EXIT_OK
             }
@@ -863,7 +863,18 @@ fn run_command(a: RunArgs) -> i32 {
             scene.particles.count = n;
         }
         if let Some(s) = &a.scalar {
-            scene.scalar = s.clone();
+            match crate::num::ScalarKind::parse(s) {
+                Some(k) => scene.scalar = k,
+                None => {
+                    return fail(
+                        EXIT_USAGE,
+                        format!(
+                            "--scalar {s:?} is not a scalar (allowed: {})",
+                            crate::num::SCALAR_NAMES
+                        ),
+                    );
+                }
+            }
         }
         if let Some(k) = a.checkpoint_every {
             scene.protocol.checkpoint_every = k;

@@ -36,7 +36,7 @@ pub const PRESETS: [(&str, &str); 3] = [
 pub struct Scene {
     /// "fixed" (Q32.32, bit-reproducible; the default) or "f64" (same-platform reference).
     #[serde(default = "default_scalar")]
-    pub scalar: String,
+    pub scalar: ScalarKind,
     pub particles: Particles,
     #[serde(rename = "box")]
     pub container: BoxSection,
@@ -52,8 +52,8 @@ pub struct Scene {
     pub protocol: Protocol,
 }
 
-fn default_scalar() -> String {
-    "fixed".into()
+fn default_scalar() -> ScalarKind {
+    ScalarKind::Fixed
 }
 
 /// A shape in a scene file: a number of sides, or the word "disk".
@@ -380,11 +380,7 @@ impl Scene {
     }
 
     pub fn scalar_kind(&self) -> ScalarKind {
-        if self.scalar == "f64" {
-            ScalarKind::F64
-        } else {
-            ScalarKind::Fixed
-        }
+        self.scalar
     }
 
     pub fn shape_kind(&self) -> ShapeKind {
@@ -396,13 +392,6 @@ impl Scene {
 
     /// Check every value; the error names the key and says what is allowed.
     pub fn validate(&self) -> Result<(), SceneError> {
-        if self.scalar != "fixed" && self.scalar != "f64" {
-            return Err(SceneError::key(
-                "scalar",
-                format!("{} is not a scalar", clip(&self.scalar)),
-                "\"fixed\" or \"f64\"",
-            ));
-        }
         self.validate_particles_and_box()?;
         self.validate_gravity_and_materials()?;
         self.validate_solver()?;

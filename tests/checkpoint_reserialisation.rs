@@ -11,7 +11,7 @@ use std::path::Path;
 
 fn scene(scalar: &str) -> Scene {
     let mut s = Scene::preset("quick").unwrap();
-    s.scalar = scalar.into();
+    s.scalar = polytap::num::ScalarKind::parse(scalar).unwrap();
     s.particles.count = 60;
     s.protocol.taps_per_level = 2;
     s.protocol.average_last = 1;

@@ -146,10 +146,48 @@ pub enum ScalarKind {
 }
 
 impl ScalarKind {
+    /// "fixed" or "f64", as scene files write it.
     pub fn name(self) -> &'static str {
         match self {
             ScalarKind::Fixed => <Fx as Scalar>::NAME,
             ScalarKind::F64 => <f64 as Scalar>::NAME,
         }
+    }
+
+    /// The scalar a name means; `None` for anything but "fixed" and "f64".
+    pub fn parse(name: &str) -> Option<ScalarKind> {
+        [ScalarKind::Fixed, ScalarKind::F64]
+            .into_iter()
+            .find(|k| k.name() == name)
+    }
+}
+
+/// What a scene file allows for `scalar`.
+pub const SCALAR_NAMES: &str = "\"fixed\" or \"f64\"";
+
+impl serde::Serialize for ScalarKind {
+    fn serialize<Z: serde::Serializer>(&self, s: Z) -> Result<Z::Ok, Z::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+/// Only the two names; anything else is refused with what is allowed.
+impl<'de> serde::Deserialize<'de> for ScalarKind {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = ScalarKind;
+            fn expecting(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+                write!(f, "scalar: {SCALAR_NAMES}")
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<ScalarKind, E> {
+                ScalarKind::parse(v).ok_or_else(|| {
+                    E::custom(format!(
+                        "scalar: {v:?} is not a scalar (allowed: {SCALAR_NAMES})"
+                    ))
+                })
+            }
+        }
+        d.deserialize_str(V)
     }
 }

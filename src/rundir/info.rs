@@ -102,7 +102,7 @@ pub fn write(
         git_commit: env!("POLYTAP_GIT_COMMIT"),
         build_profile: env!("POLYTAP_BUILD_PROFILE"),
         debug_assertions: cfg!(debug_assertions),
-        scalar: &scene.scalar,
+        scalar: scene.scalar.name(),
         config_hash: config_hash(scene),
         fingerprint,
         status: state,

@@ -304,7 +304,14 @@ impl Design {
         s.particles.shape = self.shape.clone();
         s.particles.count = self.particles;
         s.preparation.seed = self.seed + k as u64;
-        s.scalar = cell.scalar.clone();
+        s.scalar = crate::num::ScalarKind::parse(&cell.scalar).ok_or_else(|| {
+            format!(
+                "{}: scalar {:?} (allowed: {})",
+                cell.label(),
+                cell.scalar,
+                crate::num::SCALAR_NAMES
+            )
+        })?;
         s.solver.dt *= cell.dt_factor;
         s.solver.kind = cell.solver.clone();
         if cell.is_soft() {
