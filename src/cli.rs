@@ -183,7 +183,7 @@ impl SweepArgs {
         use crate::reproduce::{default_shapes, parse_shapes};
         Ok(match self.shapes.as_deref() {
             Some(s) => parse_shapes(s)?,
-            None => default_shapes(preset),
+            None => default_shapes(preset)?,
         })
     }
 }
@@ -513,6 +513,7 @@ fn tradeoff_command(a: TradeoffArgs) -> i32 {
     }
 }
 
+/// `polytap slurm` (long, but its flags checked and applied one by one).
 fn slurm_command(a: SlurmArgs) -> i32 {
     use crate::slurm::{SlurmOptions, parse_slurm_time, submit, write_sweep};
     if let Err(e) = crate::scene::preset_text(&a.preset) {
@@ -803,6 +804,7 @@ pub fn install_stop_handler() -> Arc<AtomicBool> {
     stop
 }
 
+/// `polytap run` (long, but its flags applied to the scene one by one).
 fn run_command(a: RunArgs) -> i32 {
     let max_wall = match a.max_wall.as_deref().map(parse_duration).transpose() {
         Ok(d) => d,

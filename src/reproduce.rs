@@ -7,7 +7,7 @@
 //! Layout of the output directory:
 //!
 //! ```text
-//! DIR/sweep.json          the plan: preset, runs (name, role, shape, seed, taps, particles)
+//! DIR/sweep.json          the plan: preset, runs (name, role, shape, seed, taps, particles; sweep.rs)
 //! DIR/runs/<name>/        one run directory per run (see run.rs)
 //! DIR/figures/fig1..5.*   SVG, PNG and the CSV behind each figure
 //! DIR/summary.md, .json   the paper's claims checked against the data
@@ -18,62 +18,60 @@ use crate::run::{RunEnd, RunOptions};
 use crate::rundir::RunError;
 use crate::scene::{Ramp, Scene, ShapeSpec};
 use crate::shape::{MAX_POLYGON_SIDES, MIN_POLYGON_SIDES};
-use crate::sweep::{self, Job, JobOutcome};
-use serde::{Deserialize, Serialize};
+use crate::sweep::{self, Job, JobOutcome, Manifest, Role};
+use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
-/// The fine Γ schedule of the Fig. 4 runs for a preset: (ramp, taps per level, averaged).
-fn fine_schedule(preset: &str) -> (Ramp, i64, i64) {
-    match preset {
-        // The paper does not give its fine ΔΓ; 0.05 gives 25 levels per branch over
-        // [2.8, 4.0] at the paper's 250 taps per level (150 averaged).
-        "paper" => (
-            Ramp {
-                from: 4.0,
-                to: 2.8,
-                step: 0.05,
-                back: true,
-            },
-            250,
-            150,
-        ),
-        "tiny" => (
-            Ramp {
-                from: 3.4,
-                to: 2.8,
-                step: 0.3,
-                back: true,
-            },
-            2,
-            1,
-        ),
-        _ => (
-            Ramp {
-                from: 4.0,
-                to: 2.8,
-                step: 0.3,
-                back: true,
-            },
-            6,
-            4,
-        ),
-    }
+/// The sweep plans of the built-in presets, embedded: `scenes/<preset>.sweep.toml`.
+const SWEEP_PLANS: [(&str, &str); 3] = [
+    ("paper", include_str!("../scenes/paper.sweep.toml")),
+    ("quick", include_str!("../scenes/quick.sweep.toml")),
+    ("tiny", include_str!("../scenes/tiny.sweep.toml")),
+];
+
+/// What a preset's sweep runs beside its scene: the shapes of the coarse runs, which of them
+/// go down the Γ ramp only, and the fine runs of Fig. 4. Data, in `scenes/<preset>.sweep.toml`.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepPlan {
+    /// One coarse run per shape; the i-th gets the preset's seed + i.
+    pub shapes: Vec<ShapeSpec>,
+    /// Shapes run on the decreasing branch only (the paper ran disks so).
+    #[serde(default)]
+    pub decreasing_only: Vec<ShapeSpec>,
+    pub fine: FinePlan,
 }
 
-/// The default shapes of a preset.
-pub fn default_shapes(preset: &str) -> Vec<ShapeSpec> {
-    match preset {
-        "paper" => (3..=20)
-            .map(ShapeSpec::Sides)
-            .chain([ShapeSpec::Name("disk".into())])
-            .collect(),
-        "tiny" => vec![ShapeSpec::Sides(4), ShapeSpec::Name("disk".into())],
-        _ => [3, 4, 5, 6, 14]
-            .into_iter()
-            .map(ShapeSpec::Sides)
-            .chain([ShapeSpec::Name("disk".into())])
-            .collect(),
-    }
+/// The fine runs: realization r of `shape` gets the preset's seed + `seed_offset` + r and this
+/// schedule.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FinePlan {
+    pub shape: ShapeSpec,
+    pub seed_offset: u64,
+    pub taps_per_level: i64,
+    pub average_last: i64,
+    pub ramp: Ramp,
+}
+
+/// A built-in preset's sweep plan.
+pub fn sweep_plan(preset: &str) -> Result<SweepPlan, String> {
+    let (_, text) = SWEEP_PLANS
+        .iter()
+        .find(|(n, _)| *n == preset)
+        .ok_or_else(|| {
+            let names: Vec<&str> = SWEEP_PLANS.iter().map(|(n, _)| *n).collect();
+            format!(
+                "--preset {preset:?} has no sweep plan (allowed: {})",
+                names.join(", ")
+            )
+        })?;
+    toml::from_str(text).map_err(|e| format!("scenes/{preset}.sweep.toml: {e}"))
+}
+
+/// The default shapes of a preset's sweep.
+pub fn default_shapes(preset: &str) -> Result<Vec<ShapeSpec>, String> {
+    Ok(sweep_plan(preset)?.shapes)
 }
 
 /// Parse `--shapes 3,4,5,disk`.
@@ -106,24 +104,6 @@ fn slug(spec: &ShapeSpec) -> String {
     }
 }
 
-#[derive(Serialize, Deserialize)]
-struct PlanEntry {
-    name: String,
-    role: String,
-    shape: String,
-    seed: u64,
-    taps: u64,
-    /// Absent in plans written before it was recorded.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    particles: Option<i64>,
-}
-
-#[derive(Serialize, Deserialize)]
-struct PlanFile {
-    preset: String,
-    runs: Vec<PlanEntry>,
-}
-
 /// The sweep for a preset: the coarse runs of `shapes`, and `realizations` fine N = 14 runs,
 /// each with `particles` particles if given (the preset's otherwise).
 pub fn plan(
@@ -134,6 +114,7 @@ pub fn plan(
     out: &Path,
 ) -> Result<Vec<Job>, String> {
     let base = Scene::preset(preset).map_err(|e| e.to_string())?;
+    let sweep = sweep_plan(preset)?;
     let mut jobs = Vec::new();
     for (i, spec) in shapes.iter().enumerate() {
         let mut s = base.clone();
@@ -142,8 +123,7 @@ pub fn plan(
         // sweeps of different shape lists share runs; trying it exposed the deep-contact
         // warm-start collapse fixed in contact.rs. Not changed yet: it renews every sample.)
         s.preparation.seed = base.preparation.seed + i as u64;
-        if preset == "paper" && matches!(spec, ShapeSpec::Name(_)) {
-            // The paper ran disks on the decreasing branch only.
+        if sweep.decreasing_only.contains(spec) {
             if let Some(r) = &mut s.protocol.ramp {
                 r.back = false;
             }
@@ -155,23 +135,25 @@ pub fn plan(
             dir: out.join("runs").join(&name),
             name,
             scene: s,
+            role: Role::Coarse,
         });
     }
-    let (ramp, taps, avg) = fine_schedule(preset);
+    let fine = &sweep.fine;
     for r in 1..=realizations {
         let mut s = base.clone();
-        s.particles.shape = ShapeSpec::Sides(14);
-        s.preparation.seed = base.preparation.seed + 1000 + r as u64;
-        s.protocol.ramp = Some(ramp.clone());
+        s.particles.shape = fine.shape.clone();
+        s.preparation.seed = base.preparation.seed + fine.seed_offset + r as u64;
+        s.protocol.ramp = Some(fine.ramp.clone());
         s.protocol.levels = None;
-        s.protocol.taps_per_level = taps;
-        s.protocol.average_last = avg;
+        s.protocol.taps_per_level = fine.taps_per_level;
+        s.protocol.average_last = fine.average_last;
         s.validate().map_err(|e| format!("fine run {r}: {e}"))?;
-        let name = format!("n14-fine-{r}");
+        let name = format!("{}-fine-{r}", slug(&fine.shape));
         jobs.push(Job {
             dir: out.join("runs").join(&name),
             name,
             scene: s,
+            role: Role::Fine(r),
         });
     }
     if let Some(n) = particles {
@@ -193,15 +175,9 @@ pub fn check_existing(preset: &str, jobs: &[Job], out: &Path) -> Result<(), Stri
     let plan_path = out.join("sweep.json");
     let remedy = "choose another --out, or remove it";
     if plan_path.exists() {
-        let old: PlanFile = std::fs::read_to_string(&plan_path)
-            .map_err(|e| e.to_string())
-            .and_then(|t| serde_json::from_str(&t).map_err(|e| e.to_string()))
-            .map_err(|e| {
-                format!(
-                    "{} is not a polytap sweep plan ({e}): {remedy}",
-                    plan_path.display()
-                )
-            })?;
+        let old = Manifest::read(out)
+            .and_then(|m| m.ok_or_else(|| "it vanished".to_string()))
+            .map_err(|e| format!("{e}: {remedy}"))?;
         if old.preset != preset {
             return Err(format!(
                 "{} holds a sweep of the {:?} preset, not {preset:?}: {remedy}",
@@ -244,28 +220,7 @@ pub fn check_existing(preset: &str, jobs: &[Job], out: &Path) -> Result<(), Stri
 
 /// Write `sweep.json`: the plan's preset and runs (call `check_existing` first).
 pub fn write_plan_file(preset: &str, jobs: &[Job], out: &Path) -> Result<(), String> {
-    let file = PlanFile {
-        preset: preset.into(),
-        runs: jobs
-            .iter()
-            .map(|j| PlanEntry {
-                name: j.name.clone(),
-                role: if j.name.contains("-fine-") {
-                    "fine".into()
-                } else {
-                    "coarse".into()
-                },
-                shape: j.scene.particles.shape.label(),
-                seed: j.scene.preparation.seed,
-                taps: j.scene.schedule().total_taps(),
-                particles: Some(j.scene.particles.count),
-            })
-            .collect(),
-    };
-    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
-    let text = serde_json::to_string_pretty(&file).expect("plan serialises");
-    std::fs::write(out.join("sweep.json"), format!("{text}\n"))
-        .map_err(|e| format!("cannot write {}: {e}", out.join("sweep.json").display()))
+    Manifest::of(preset, jobs).write(out)
 }
 
 /// How a reproduce ended.
@@ -342,4 +297,47 @@ pub fn write_reports(from: &Path, out: &Path, title: &str) -> Result<Vec<PathBuf
     std::fs::write(out.join("summary.json"), format!("{json}\n"))
         .map_err(|e| RunError::Failed(format!("cannot write summary.json: {e}")))?;
     Ok(files)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every job of a preset's default sweep (2 fine realizations): name and the config hash
+    /// of its scene, so any change of what a preset's sweep runs shows here.
+    fn digest(preset: &str) -> String {
+        let shapes = default_shapes(preset).unwrap();
+        let jobs = plan(preset, &shapes, 2, None, Path::new("/x")).unwrap();
+        let mut text = String::new();
+        for j in &jobs {
+            text.push_str(&format!(
+                "{} {}\n",
+                j.name,
+                crate::rundir::config_hash(&j.scene)
+            ));
+        }
+        crate::state::hash::StateHash::of(text.as_bytes()).to_string()
+    }
+
+    #[test]
+    fn every_preset_has_a_sweep_plan() {
+        for (name, _) in crate::scene::PRESETS {
+            let p = sweep_plan(name).unwrap_or_else(|e| panic!("{e}"));
+            assert!(!p.shapes.is_empty(), "{name}");
+        }
+        let e = sweep_plan("nope").unwrap_err();
+        assert!(e.contains("paper, quick, tiny"), "{e}");
+    }
+
+    #[test]
+    fn each_preset_plans_the_sweep_it_always_planned() {
+        // Recorded at 53d3689, before the sweep plans moved from code into scenes/*.sweep.toml.
+        for (preset, want) in [
+            ("paper", "1df0ddf720a939cc5ba8e243ba855b3a"),
+            ("quick", "7b6fcbee52a36fc1f85c02f1fd501ad8"),
+            ("tiny", "b7c2195f1e79101d8c9490f91f5a5b7f"),
+        ] {
+            assert_eq!(digest(preset), want, "{preset}");
+        }
+    }
 }

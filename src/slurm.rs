@@ -107,6 +107,9 @@ pub fn jobs(o: &SlurmOptions, out: &Path) -> Result<Vec<Job>, String> {
 }
 
 /// Write the sweep's files into `out` (see the module docs); the array size.
+///
+/// Long: it writes the sweep's files one after another (plan, tasks, scripts, README); each
+/// block is one file.
 pub fn write_sweep(o: &SlurmOptions, out: &Path) -> Result<usize, String> {
     let jobs = jobs(o, out)?;
     reproduce::check_existing(&o.preset, &jobs, out)?;
@@ -280,17 +283,14 @@ pub fn runs_of(out: &Path) -> Result<Vec<RunLine>, String> {
         }
         return Ok(lines);
     }
-    let plan: serde_json::Value = std::fs::read_to_string(out.join("sweep.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str(&t).ok())
-        .ok_or_else(|| {
-            format!(
-                "{} is not a sweep directory (no slurm/tasks.tsv or sweep.json)",
-                out.display()
-            )
-        })?;
-    for (i, r) in plan["runs"].as_array().into_iter().flatten().enumerate() {
-        let name = r["name"].as_str().unwrap_or("").to_string();
+    let plan = crate::sweep::Manifest::read(out)?.ok_or_else(|| {
+        format!(
+            "{} is not a sweep directory (no slurm/tasks.tsv or sweep.json)",
+            out.display()
+        )
+    })?;
+    for (i, r) in plan.runs.iter().enumerate() {
+        let name = r.name.clone();
         lines.push(RunLine {
             task: i,
             status: rundir::info::status(&out.join("runs").join(&name)),
@@ -339,11 +339,10 @@ pub fn collect(out: &Path, resubmit: bool) -> Result<Collected, RunError> {
         }
         return Ok(Collected::Unfinished { tasks: unfinished });
     }
-    let preset = std::fs::read_to_string(out.join("sweep.json"))
+    let preset = crate::sweep::Manifest::read(out)
         .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .and_then(|v| v["preset"].as_str().map(String::from))
-        .unwrap_or_else(|| "?".into());
+        .flatten()
+        .map_or_else(|| "?".into(), |m| m.preset);
     let files = reproduce::write_reports(
         out,
         out,

@@ -7,7 +7,18 @@
 use crate::run::{self, RunEnd, RunOptions};
 use crate::rundir::{self, RunError, RunStatus};
 use crate::scene::Scene;
-use std::path::PathBuf;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// What a run contributes to the figures.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum Role {
+    /// A sample of one shape on the main schedule (Figs 1, 2, 3, 5).
+    Coarse,
+    /// A realization on the fine schedule across the N ≥ 13 transition (Fig. 4).
+    Fine(u32),
+}
 
 /// One run of a sweep.
 #[derive(Clone, Debug)]
@@ -15,6 +26,106 @@ pub struct Job {
     pub name: String,
     pub scene: Scene,
     pub dir: PathBuf,
+    pub role: Role,
+}
+
+pub const MANIFEST_FILE: &str = "sweep.json";
+
+/// `sweep.json`, the sweep's manifest — written by `reproduce` and `slurm`, read by them, by
+/// `collect` and by the reports (a run's role comes from here). This is its one owner.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Manifest {
+    pub preset: String,
+    pub runs: Vec<ManifestEntry>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ManifestEntry {
+    pub name: String,
+    /// "coarse" or "fine".
+    pub role: String,
+    pub shape: String,
+    pub seed: u64,
+    pub taps: u64,
+    /// Absent in manifests written before it was recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub particles: Option<i64>,
+    /// A fine run's realization number (absent for coarse runs, and in manifests written
+    /// before it was recorded: then the number after "-fine-" in the name).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub realization: Option<u32>,
+}
+
+impl Manifest {
+    /// The manifest of a sweep's jobs.
+    pub fn of(preset: &str, jobs: &[Job]) -> Manifest {
+        let runs = jobs
+            .iter()
+            .map(|j| ManifestEntry {
+                name: j.name.clone(),
+                role: match j.role {
+                    Role::Coarse => "coarse".into(),
+                    Role::Fine(_) => "fine".into(),
+                },
+                shape: j.scene.particles.shape.label(),
+                seed: j.scene.preparation.seed,
+                taps: j.scene.schedule().total_taps(),
+                particles: Some(j.scene.particles.count),
+                realization: match j.role {
+                    Role::Coarse => None,
+                    Role::Fine(r) => Some(r),
+                },
+            })
+            .collect();
+        Manifest {
+            preset: preset.into(),
+            runs,
+        }
+    }
+
+    /// The manifest in `dir` (`None` if there is none; an unreadable one is an error).
+    pub fn read(dir: &Path) -> Result<Option<Manifest>, String> {
+        let path = dir.join(MANIFEST_FILE);
+        let text = match std::fs::read_to_string(&path) {
+            Ok(t) => t,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(e) => return Err(format!("cannot read {}: {e}", path.display())),
+        };
+        serde_json::from_str(&text)
+            .map(Some)
+            .map_err(|e| format!("{} is not a polytap sweep plan ({e})", path.display()))
+    }
+
+    pub fn write(&self, dir: &Path) -> Result<(), String> {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+        let path = dir.join(MANIFEST_FILE);
+        let text = serde_json::to_string_pretty(self).expect("plan serialises");
+        std::fs::write(&path, format!("{text}\n"))
+            .map_err(|e| format!("cannot write {}: {e}", path.display()))
+    }
+
+    /// Each run's role, by run name.
+    pub fn roles(&self) -> BTreeMap<String, Role> {
+        self.runs
+            .iter()
+            .map(|r| {
+                let role = match (r.role.as_str(), r.realization) {
+                    ("fine", Some(k)) => Role::Fine(k),
+                    // Manifests before the realization was recorded: its number is the name's.
+                    ("fine", None) => Role::Fine(
+                        r.name
+                            .rsplit("-fine-")
+                            .next()
+                            .and_then(|k| k.parse().ok())
+                            .unwrap_or(0),
+                    ),
+                    _ => Role::Coarse,
+                };
+                (r.name.clone(), role)
+            })
+            .collect()
+    }
 }
 
 /// What happened to a job.
@@ -67,5 +178,41 @@ fn run_one(job: &Job, opts: &RunOptions) -> JobOutcome {
     match result {
         Ok(end) => JobOutcome::Ran(end),
         Err(e) => JobOutcome::Failed(e),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn roles_come_from_the_manifest_and_old_manifests_from_the_fine_runs_names() {
+        let entry = |name: &str, role: &str, realization| ManifestEntry {
+            name: name.into(),
+            role: role.into(),
+            shape: "14".into(),
+            seed: 1,
+            taps: 10,
+            particles: None,
+            realization,
+        };
+        let m = Manifest {
+            preset: "quick".into(),
+            runs: vec![
+                entry("n05", "coarse", None),
+                entry("x-fine-9", "coarse", None),
+                entry("anything", "fine", Some(2)),
+                entry("n14-fine-3", "fine", None),
+            ],
+        };
+        let r = m.roles();
+        assert_eq!(r["n05"], Role::Coarse);
+        assert_eq!(r["x-fine-9"], Role::Coarse, "the manifest, not the name");
+        assert_eq!(r["anything"], Role::Fine(2));
+        assert_eq!(
+            r["n14-fine-3"],
+            Role::Fine(3),
+            "a manifest from before `realization`"
+        );
     }
 }

@@ -2,7 +2,8 @@
 //! scene file's defaults (what a key left out of a file means), the embedded `paper` preset,
 //! and `WorldConfig::paper` (what benchmarks and in-code scenes use) give the same world; the
 //! `quick` and `tiny` presets are the paper's physics on other schedules; every committed
-//! scene file parses, validates and re-serialises to itself.
+//! scene file parses, validates and re-serialises to itself (the presets' sweep plans,
+//! `scenes/*.sweep.toml`, are tested in `reproduce.rs`).
 #![allow(clippy::float_arithmetic)]
 
 use polytap::config::WorldConfig;
@@ -113,7 +114,9 @@ fn every_committed_scene_file_parses_validates_and_round_trips() {
     for dir in ["scenes", "golden"] {
         for e in std::fs::read_dir(root.join(dir)).unwrap() {
             let p = e.unwrap().path();
-            if p.extension().is_some_and(|x| x == "toml") {
+            // Scene files; `*.sweep.toml` are the presets' sweep plans (reproduce.rs tests them).
+            let name = p.file_name().unwrap().to_string_lossy().into_owned();
+            if name.ends_with(".toml") && !name.ends_with(".sweep.toml") {
                 files.push(p);
             }
         }

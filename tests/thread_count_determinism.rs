@@ -37,6 +37,7 @@ fn jobs(root: &Path) -> Vec<Job> {
                 name: format!("run{i}"),
                 scene: s,
                 dir: root.join(format!("run{i}")),
+                role: polytap::sweep::Role::Coarse,
             }
         })
         .collect()

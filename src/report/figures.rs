@@ -310,6 +310,7 @@ fn draw_fig1<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[&RunData
     Ok(())
 }
 
+/// Draws Fig. 2 (long, but one figure step by step: panels, axes, series, labels).
 fn draw_fig2<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     rows: &[(ShapeKind, f64, f64, f64)],
@@ -482,6 +483,7 @@ fn draw_fig3<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[&RunData
     Ok(())
 }
 
+/// Draws Fig. 4 (long, but one figure step by step: axes, a series per realization, labels).
 fn draw_fig4<'a, DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     data: &(Vec<&'a RunData>, Option<&'a RunData>),
@@ -575,6 +577,7 @@ fn draw_fig4<'a, DB: DrawingBackend>(
     Ok(())
 }
 
+/// Draws Fig. 5 (long, but one figure step by step: axes, series, labels).
 fn draw_fig5<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[&RunData]) -> R {
     let runs: Vec<&&RunData> = runs
         .iter()

@@ -40,14 +40,7 @@ pub fn register_font() {
     });
 }
 
-/// What a run contributes to the figures.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub enum Role {
-    /// A sample of one shape on the main schedule (Figs 1, 2, 3, 5).
-    Coarse,
-    /// An N = 14 realization on the fine schedule over [2.8, 4.0] (Fig. 4).
-    Fine(u32),
-}
+pub use crate::sweep::Role;
 
 /// One run directory's data.
 #[derive(Clone, Debug)]
@@ -96,17 +89,14 @@ pub fn sides_key(s: ShapeKind) -> u32 {
     }
 }
 
-/// Read one run directory (its scene and levels.csv, and taps.csv for per-tap data).
-pub fn load_run(dir: &Path) -> Result<RunData, RunError> {
+/// Read one run directory (its scene and levels.csv, and taps.csv for per-tap data) with the
+/// role the sweep's manifest gives it.
+pub fn load_run(dir: &Path, role: Role) -> Result<RunData, RunError> {
     let scene: Scene = rundir::read_scene(dir)?;
     let name = dir
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let role = match name.split("-fine-").nth(1).and_then(|r| r.parse().ok()) {
-        Some(r) => Role::Fine(r),
-        None => Role::Coarse,
-    };
     let levels = rundir::levels::read(dir)?;
     let taps = taps::read(dir)?;
     Ok(RunData {
@@ -144,5 +134,26 @@ pub fn load_runs(from: &Path) -> Result<Vec<RunData>, RunError> {
             from.display()
         )));
     }
-    dirs.iter().map(|d| load_run(d)).collect()
+    // Roles from the sweep's manifest (`from/sweep.json`). A directory of run directories
+    // without one (assembled by hand) falls back to the naming `reproduce` uses:
+    // `<shape>-fine-<k>` is fine realization k, anything else a coarse run.
+    let roles = crate::sweep::Manifest::read(from)
+        .map_err(RunError::Input)?
+        .map(|m| m.roles());
+    dirs.iter()
+        .map(|d| {
+            let name = d
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let role = match &roles {
+                Some(r) => r.get(&name).copied().unwrap_or(Role::Coarse),
+                None => match name.rsplit_once("-fine-").and_then(|(_, k)| k.parse().ok()) {
+                    Some(k) => Role::Fine(k),
+                    None => Role::Coarse,
+                },
+            };
+            load_run(d, role)
+        })
+        .collect()
 }

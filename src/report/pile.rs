@@ -140,6 +140,7 @@ fn colour(k: usize) -> RGBColor {
     C[k.min(6)]
 }
 
+/// Draws the pile (long, but one picture step by step: box, slab, particles, labels).
 fn paint<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     p: &Pile,

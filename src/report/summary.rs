@@ -80,6 +80,8 @@ fn z(a: &LevelRow, b: &LevelRow) -> f64 {
     }
 }
 
+/// One shape's numbers for the summary table, computed in the order it lists them (long, but
+/// one straight line of computation).
 fn summarise(r: &RunData) -> Option<ShapeSummary> {
     let levels: Vec<&LevelRow> = r.levels.iter().filter(|l| l.n > 0).collect();
     let min = *levels.iter().min_by(|a, b| a.mean.total_cmp(&b.mean))?;
@@ -247,16 +249,59 @@ fn yes_no(ok: bool) -> &'static str {
     if ok { "consistent" } else { "not consistent" }
 }
 
-fn check_claims(shapes: &[ShapeSummary], runs: &[RunData]) -> Vec<Claim> {
-    let mut out = Vec::new();
-    let by = |n: Option<u8>| shapes.iter().find(|s| s.sides == n);
-    let polys: Vec<&ShapeSummary> = shapes.iter().filter(|s| s.sides.is_some()).collect();
-    let disk = by(None);
+/// The shapes of a summary, by the classes the claims speak of.
+struct Classes<'a> {
+    all: &'a [ShapeSummary],
+    polys: Vec<&'a ShapeSummary>,
+    disk: Option<&'a ShapeSummary>,
+    /// N = 3, 4, 6: the polygons that tile the plane.
+    tilers: Vec<&'a ShapeSummary>,
+    /// The other polygons.
+    others: Vec<&'a ShapeSummary>,
+}
 
-    // 1. A minimum for every shape.
+impl<'a> Classes<'a> {
+    fn of(shapes: &'a [ShapeSummary]) -> Classes<'a> {
+        let polys: Vec<&ShapeSummary> = shapes.iter().filter(|s| s.sides.is_some()).collect();
+        let tiles = |s: &&ShapeSummary| matches!(s.sides, Some(3 | 4 | 6));
+        Classes {
+            all: shapes,
+            disk: shapes.iter().find(|s| s.sides.is_none()),
+            tilers: polys.iter().copied().filter(tiles).collect(),
+            others: polys.iter().copied().filter(|s| !tiles(s)).collect(),
+            polys,
+        }
+    }
+
+    fn by(&self, n: Option<u8>) -> Option<&'a ShapeSummary> {
+        self.all.iter().find(|s| s.sides == n)
+    }
+}
+
+/// The paper's claims checked one by one, in the order of SCIENCE.md, one function per claim
+/// (each pushes its verdict: "consistent", "not consistent" or "not tested", with the
+/// evidence). `step`: the typical ΔΓ of the coarse runs.
+fn check_claims(shapes: &[ShapeSummary], runs: &[RunData]) -> Vec<Claim> {
+    let c = Classes::of(shapes);
+    let mut out = Vec::new();
+    claim_minimum(&mut out, &c);
+    claim_gamma_min_shared(&mut out, &c, level_step(runs));
+    claim_branches_coincide(&mut out, &c);
+    claim_tilers_near_one(&mut out, &c);
+    claim_like_disks(&mut out, &c);
+    claim_phi_min_rises(&mut out, &c);
+    claim_disks_narrower(&mut out, &c);
+    claim_discontinuity(&mut out, &c);
+    claim_dphi_trends(&mut out, &c);
+    out
+}
+
+/// 1. φ(Γ) has an interior minimum for every shape.
+fn claim_minimum(out: &mut Vec<Claim>, c: &Classes) {
+    let shapes = c.all;
     if shapes.is_empty() {
         claim(
-            &mut out,
+            out,
             "φ(Γ) has a minimum φ_min at some Γ_min for every shape",
             "not tested",
             "no runs".into(),
@@ -278,7 +323,7 @@ fn check_claims(shapes: &[ShapeSummary], runs: &[RunData]) -> Vec<Claim> {
             })
             .collect();
         claim(
-            &mut out,
+            out,
             "φ(Γ) has a minimum φ_min at some Γ_min for every shape (both ends > 2 SEM above it)",
             yes_no(without.is_empty()),
             format!(
@@ -288,14 +333,17 @@ fn check_claims(shapes: &[ShapeSummary], runs: &[RunData]) -> Vec<Claim> {
             ),
         );
     }
-    // 2. Γ_min independent of N.
+}
+
+/// 2. Γ_min is the same for every shape (spread ≤ 2 ΔΓ).
+fn claim_gamma_min_shared(out: &mut Vec<Claim>, c: &Classes, step: f64) {
+    let shapes = c.all;
     if shapes.len() >= 2 {
         let g: Vec<f64> = shapes.iter().map(|s| s.gamma_min).collect();
         let spread =
             g.iter().cloned().fold(f64::MIN, f64::max) - g.iter().cloned().fold(f64::MAX, f64::min);
-        let step = level_step(runs);
         claim(
-            &mut out,
+            out,
             "Γ_min is the same for every shape (spread ≤ 2 ΔΓ)",
             yes_no(spread <= 2.0 * step + 1e-9),
             format!(
@@ -309,20 +357,24 @@ fn check_claims(shapes: &[ShapeSummary], runs: &[RunData]) -> Vec<Claim> {
         );
     } else {
         claim(
-            &mut out,
+            out,
             "Γ_min is the same for every shape",
             "not tested",
             "needs at least two shapes".into(),
         );
     }
-    // 3. Reversible branches for N ≤ 12.
+}
+
+/// 3. The decreasing and increasing branches coincide for N ≤ 12.
+fn claim_branches_coincide(out: &mut Vec<Claim>, c: &Classes) {
+    let shapes = c.all;
     let both: Vec<&ShapeSummary> = shapes
         .iter()
         .filter(|s| s.branch_levels > 0 && s.sides.is_some_and(|n| n <= 12))
         .collect();
     if both.is_empty() {
         claim(
-            &mut out,
+            out,
             "decreasing and increasing branches coincide for N ≤ 12",
             "not tested",
             "no run with both branches (the quick preset runs the decreasing branch only)".into(),
@@ -333,7 +385,7 @@ fn check_claims(shapes: &[ShapeSummary], runs: &[RunData]) -> Vec<Claim> {
                 && s.branch_max_z.unwrap_or(f64::INFINITY) < 4.0
         });
         claim(
-            &mut out,
+            out,
             "decreasing and increasing branches coincide for N ≤ 12 (≥ 85% of levels within 2 SEM, none beyond 4)",
             yes_no(ok),
             both.iter()
@@ -350,20 +402,14 @@ fn check_claims(shapes: &[ShapeSummary], runs: &[RunData]) -> Vec<Claim> {
                 .join("; "),
         );
     }
-    // 4. Tilers near 1.
-    let tilers: Vec<&ShapeSummary> = polys
-        .iter()
-        .copied()
-        .filter(|s| matches!(s.sides, Some(3 | 4 | 6)))
-        .collect();
-    let others: Vec<&ShapeSummary> = polys
-        .iter()
-        .copied()
-        .filter(|s| !matches!(s.sides, Some(3 | 4 | 6)))
-        .collect();
+}
+
+/// 4. The tilers reach φ ≈ 1 at the lowest Γ.
+fn claim_tilers_near_one(out: &mut Vec<Claim>, c: &Classes) {
+    let (tilers, others) = (&c.tilers, &c.others);
     if tilers.is_empty() {
         claim(
-            &mut out,
+            out,
             "triangles, squares and hexagons reach φ ≈ 1 at the lowest Γ",
             "not tested",
             "no tiler runs".into(),
@@ -378,7 +424,7 @@ fn check_claims(shapes: &[ShapeSummary], runs: &[RunData]) -> Vec<Claim> {
                 && (others.is_empty() || s.phi_at_low_gamma > best_other + 0.05)
         });
         claim(
-            &mut out,
+            out,
             "triangles, squares and hexagons reach φ ≈ 1 at the lowest Γ (≥ 0.90, and > 0.05 above every non-tiler)",
             yes_no(ok),
             format!(
@@ -399,7 +445,11 @@ fn check_claims(shapes: &[ShapeSummary], runs: &[RunData]) -> Vec<Claim> {
             ),
         );
     }
-    // 5. Non-tilers like disks at low Γ.
+}
+
+/// 5. The other polygons reach φ similar to disks at low Γ.
+fn claim_like_disks(out: &mut Vec<Claim>, c: &Classes) {
+    let (disk, others) = (c.disk, &c.others);
     match disk {
         Some(d) if !others.is_empty() => {
             let worst = others
@@ -407,7 +457,7 @@ fn check_claims(shapes: &[ShapeSummary], runs: &[RunData]) -> Vec<Claim> {
                 .map(|s| (s.phi_at_low_gamma - d.phi_at_low_gamma).abs())
                 .fold(0.0, f64::max);
             claim(
-                &mut out,
+                out,
                 "the other polygons reach packing fractions similar to disks at low Γ (within 0.03)",
                 yes_no(worst <= 0.03),
                 format!(
@@ -422,13 +472,17 @@ fn check_claims(shapes: &[ShapeSummary], runs: &[RunData]) -> Vec<Claim> {
             );
         }
         _ => claim(
-            &mut out,
+            out,
             "the other polygons reach packing fractions similar to disks at low Γ",
             "not tested",
             "needs disks and a non-tiling polygon".into(),
         ),
     }
-    // 6. φ_min rises with N (non-tilers).
+}
+
+/// 6. φ_min rises with N for the non-tilers; the tilers lie above their trend.
+fn claim_phi_min_rises(out: &mut Vec<Claim>, c: &Classes) {
+    let (tilers, others) = (&c.tilers, &c.others);
     if others.len() >= 2 {
         let mut ok = true;
         for w in others.windows(2) {
@@ -438,7 +492,7 @@ fn check_claims(shapes: &[ShapeSummary], runs: &[RunData]) -> Vec<Claim> {
             }
         }
         claim(
-            &mut out,
+            out,
             "φ_min rises with N for the non-tiling polygons (monotone within 2 SEM)",
             yes_no(ok),
             others
@@ -449,7 +503,7 @@ fn check_claims(shapes: &[ShapeSummary], runs: &[RunData]) -> Vec<Claim> {
         );
         if !tilers.is_empty() {
             claim(
-                &mut out,
+                out,
                 "the tilers' φ_min lies above the non-tilers' trend",
                 yes_no(
                     tilers
@@ -469,18 +523,22 @@ fn check_claims(shapes: &[ShapeSummary], runs: &[RunData]) -> Vec<Claim> {
         }
     } else {
         claim(
-            &mut out,
+            out,
             "φ_min rises with N for the non-tiling polygons",
             "not tested",
             "needs at least two non-tiling polygons".into(),
         );
     }
-    // 7. Disks narrower.
+}
+
+/// 7. Disks span a narrower range of φ than every polygon.
+fn claim_disks_narrower(out: &mut Vec<Claim>, c: &Classes) {
+    let (disk, polys) = (c.disk, &c.polys);
     match disk {
         Some(d) if !polys.is_empty() => {
             let narrower = polys.iter().all(|s| d.phi_range < s.phi_range);
             claim(
-                &mut out,
+                out,
                 "disks span a narrower range of φ than every polygon",
                 yes_no(narrower),
                 format!(
@@ -495,13 +553,18 @@ fn check_claims(shapes: &[ShapeSummary], runs: &[RunData]) -> Vec<Claim> {
             );
         }
         _ => claim(
-            &mut out,
+            out,
             "disks span a narrower range of φ than every polygon",
             "not tested",
             "needs disks and polygons".into(),
         ),
     }
-    // 8. N ≥ 13 discontinuity with a gap 0.80–0.83; 9. none for N ≤ 12 and disks.
+}
+
+/// 8. N ≥ 13: a discontinuity in mean φ across 0.80–0.83, and single taps in the band.
+/// 9. None for disks.
+fn claim_discontinuity(out: &mut Vec<Claim>, c: &Classes) {
+    let (disk, polys) = (c.disk, &c.polys);
     let big: Vec<&ShapeSummary> = polys
         .iter()
         .copied()
@@ -509,7 +572,7 @@ fn check_claims(shapes: &[ShapeSummary], runs: &[RunData]) -> Vec<Claim> {
         .collect();
     if big.is_empty() {
         claim(
-            &mut out,
+            out,
             "N ≥ 13: a discontinuity in mean φ, leaving a gap between ≈ 0.80 and 0.83",
             "not tested",
             "no runs with N ≥ 13".into(),
@@ -521,7 +584,7 @@ fn check_claims(shapes: &[ShapeSummary], runs: &[RunData]) -> Vec<Claim> {
                 .is_some_and(|j| j.spans_gap && j.z > 3.0)
         });
         claim(
-            &mut out,
+            out,
             "N ≥ 13: a discontinuity in mean φ, leaving a gap between ≈ 0.80 and 0.83 (the largest jump between neighbouring levels crosses the band, > 3 SEM)",
             yes_no(ok),
             big.iter()
@@ -530,7 +593,7 @@ fn check_claims(shapes: &[ShapeSummary], runs: &[RunData]) -> Vec<Claim> {
                 .join("; "),
         );
         claim(
-            &mut out,
+            out,
             "N ≥ 13: single taps with 0.80 < φ < 0.83 are common (only the means show the gap)",
             yes_no(big.iter().all(|s| s.taps_in_gap >= 0.02)),
             big.iter()
@@ -547,7 +610,7 @@ fn check_claims(shapes: &[ShapeSummary], runs: &[RunData]) -> Vec<Claim> {
     }
     if let Some(d) = disk {
         claim(
-            &mut out,
+            out,
             "disks show no such discontinuity",
             yes_no(
                 !d.largest_jump
@@ -557,7 +620,11 @@ fn check_claims(shapes: &[ShapeSummary], runs: &[RunData]) -> Vec<Claim> {
             jump_text(d),
         );
     }
-    // 10. Δφ trends.
+}
+
+/// 10. The Δφ trends at equal φ on the two sides of φ_min.
+fn claim_dphi_trends(out: &mut Vec<Claim>, c: &Classes) {
+    let shapes = c.all;
     let trend =
         |s: &ShapeSummary| -> Option<(f64, f64)> { Some((s.dphi_high_minus_low?, s.dphi_error?)) };
     let describe = |s: &ShapeSummary| match trend(s) {
@@ -579,11 +646,11 @@ fn check_claims(shapes: &[ShapeSummary], runs: &[RunData]) -> Vec<Claim> {
             0,
         ),
     ] {
-        let ss: Vec<&ShapeSummary> = sides.iter().filter_map(|n| by(*n)).collect();
+        let ss: Vec<&ShapeSummary> = sides.iter().filter_map(|n| c.by(*n)).collect();
         let measured: Vec<(f64, f64)> = ss.iter().filter_map(|s| trend(s)).collect();
         if measured.is_empty() {
             claim(
-                &mut out,
+                out,
                 text,
                 "not tested",
                 if ss.is_empty() {
@@ -602,7 +669,7 @@ fn check_claims(shapes: &[ShapeSummary], runs: &[RunData]) -> Vec<Claim> {
             _ => m.abs() <= 2.0 * e.max(1e-4),
         });
         claim(
-            &mut out,
+            out,
             text,
             yes_no(ok),
             ss.iter()
@@ -622,7 +689,7 @@ fn check_claims(shapes: &[ShapeSummary], runs: &[RunData]) -> Vec<Claim> {
         .collect();
     if measured.is_empty() {
         claim(
-            &mut out,
+            out,
             "other shapes and disks: at equal φ, Δφ is smaller on the high-Γ side",
             "not tested",
             rest.iter()
@@ -632,7 +699,7 @@ fn check_claims(shapes: &[ShapeSummary], runs: &[RunData]) -> Vec<Claim> {
         );
     } else {
         claim(
-            &mut out,
+            out,
             "other shapes and disks: at equal φ, Δφ is smaller on the high-Γ side",
             yes_no(
                 measured
@@ -645,7 +712,6 @@ fn check_claims(shapes: &[ShapeSummary], runs: &[RunData]) -> Vec<Claim> {
                 .join("; "),
         );
     }
-    out
 }
 
 fn jump_text(s: &ShapeSummary) -> String {
@@ -739,4 +805,222 @@ pub fn to_markdown(s: &Summary, title: &str) -> String {
         let _ = writeln!(m, "| {} | **{}** | {} |", c.claim, c.verdict, c.evidence);
     }
     m
+}
+
+#[cfg(test)]
+mod tests {
+    //! Each claim's function on synthetic shapes built to pass it, to fail it, and at the edge
+    //! of its threshold.
+    use super::*;
+
+    fn shape(sides: Option<u8>) -> ShapeSummary {
+        ShapeSummary {
+            run: "r".into(),
+            shape: sides.map_or("disks".into(), |n| format!("N = {n}")),
+            sides,
+            levels: 10,
+            taps: 100,
+            unsettled_taps: 0,
+            gamma_min: 4.0,
+            phi_min: 0.75,
+            phi_min_sem: 0.002,
+            interior_minimum: true,
+            gamma_low: 1.0,
+            phi_at_low_gamma: 0.84,
+            gamma_high: 12.0,
+            phi_at_high_gamma: 0.78,
+            phi_range: 0.09,
+            branch_levels: 0,
+            branch_max_z: None,
+            branch_max_z_gamma: None,
+            branch_within_2sem: None,
+            largest_jump: None,
+            taps_in_gap: 0.0,
+            dphi_high_minus_low: None,
+            dphi_error: None,
+        }
+    }
+
+    /// The verdicts `f` gives for `shapes`.
+    fn verdicts(shapes: &[ShapeSummary], f: fn(&mut Vec<Claim>, &Classes)) -> Vec<String> {
+        let mut out = Vec::new();
+        f(&mut out, &Classes::of(shapes));
+        out.into_iter().map(|c| c.verdict).collect()
+    }
+
+    const OK: &str = "consistent";
+    const NO: &str = "not consistent";
+    const NT: &str = "not tested";
+
+    #[test]
+    fn minimum() {
+        let mut s = vec![shape(Some(5)), shape(None)];
+        assert_eq!(verdicts(&s, claim_minimum), [OK]);
+        s[1].interior_minimum = false;
+        assert_eq!(verdicts(&s, claim_minimum), [NO]);
+        assert_eq!(verdicts(&[], claim_minimum), [NT]);
+    }
+
+    #[test]
+    fn gamma_min_shared_up_to_two_steps() {
+        let mut s = vec![shape(Some(5)), shape(Some(7))];
+        s[1].gamma_min = 4.6;
+        let mut out = Vec::new();
+        claim_gamma_min_shared(&mut out, &Classes::of(&s), 0.3);
+        assert_eq!(out[0].verdict, OK, "spread 0.6 = 2 ΔΓ: at the edge");
+        s[1].gamma_min = 4.61;
+        out.clear();
+        claim_gamma_min_shared(&mut out, &Classes::of(&s), 0.3);
+        assert_eq!(out[0].verdict, NO);
+        out.clear();
+        claim_gamma_min_shared(&mut out, &Classes::of(&s[..1]), 0.3);
+        assert_eq!(out[0].verdict, NT);
+    }
+
+    #[test]
+    fn branches_coincide_for_n_up_to_12() {
+        let mut s = vec![shape(Some(5))];
+        assert_eq!(verdicts(&s, claim_branches_coincide), [NT], "one branch");
+        s[0].branch_levels = 20;
+        s[0].branch_within_2sem = Some(0.85);
+        s[0].branch_max_z = Some(3.9);
+        assert_eq!(
+            verdicts(&s, claim_branches_coincide),
+            [OK],
+            "85 %: at the edge"
+        );
+        s[0].branch_within_2sem = Some(0.84);
+        assert_eq!(verdicts(&s, claim_branches_coincide), [NO]);
+        s[0].branch_within_2sem = Some(1.0);
+        s[0].branch_max_z = Some(4.0);
+        assert_eq!(
+            verdicts(&s, claim_branches_coincide),
+            [NO],
+            "a level 4 SEM apart"
+        );
+        s[0].sides = Some(14);
+        assert_eq!(
+            verdicts(&s, claim_branches_coincide),
+            [NT],
+            "N = 14 is not claimed"
+        );
+    }
+
+    #[test]
+    fn tilers_near_one_and_above_the_others() {
+        let mut s = vec![shape(Some(4)), shape(Some(5))];
+        s[0].phi_at_low_gamma = 0.90;
+        s[1].phi_at_low_gamma = 0.849;
+        assert_eq!(
+            verdicts(&s, claim_tilers_near_one),
+            [OK],
+            "0.90, and 0.051 above"
+        );
+        s[0].phi_at_low_gamma = 0.899;
+        assert_eq!(verdicts(&s, claim_tilers_near_one), [NO], "below 0.90");
+        s[0].phi_at_low_gamma = 0.95;
+        s[1].phi_at_low_gamma = 0.91;
+        assert_eq!(verdicts(&s, claim_tilers_near_one), [NO], "not 0.05 above");
+        assert_eq!(verdicts(&s[1..], claim_tilers_near_one), [NT]);
+    }
+
+    #[test]
+    fn non_tilers_like_disks_within_0_03() {
+        let mut s = vec![shape(Some(5)), shape(None)];
+        s[0].phi_at_low_gamma = 0.84;
+        s[1].phi_at_low_gamma = 0.8125;
+        assert_eq!(verdicts(&s, claim_like_disks), [OK], "0.0275 apart");
+        s[1].phi_at_low_gamma = 0.8075;
+        assert_eq!(verdicts(&s, claim_like_disks), [NO], "0.0325 apart");
+        assert_eq!(verdicts(&s[..1], claim_like_disks), [NT], "no disks");
+    }
+
+    #[test]
+    fn phi_min_rises_within_two_sem() {
+        let mut s = vec![shape(Some(5)), shape(Some(7)), shape(Some(4))];
+        s[0].phi_min = 0.75;
+        s[1].phi_min = 0.76;
+        s[2].phi_min = 0.80;
+        assert_eq!(verdicts(&s, claim_phi_min_rises), [OK, OK]);
+        // A fall of 2.5 SEM (combined SEM 0.002·√2 ≈ 0.0028, tolerance 0.0057).
+        s[1].phi_min = 0.75 - 0.007;
+        assert_eq!(verdicts(&s, claim_phi_min_rises)[0], NO);
+        s[1].phi_min = 0.75 - 0.005;
+        assert_eq!(verdicts(&s, claim_phi_min_rises)[0], OK, "within 2 SEM");
+        s[2].phi_min = 0.70;
+        assert_eq!(
+            verdicts(&s, claim_phi_min_rises)[1],
+            NO,
+            "a tiler below the trend"
+        );
+        assert_eq!(verdicts(&s[..1], claim_phi_min_rises), [NT]);
+    }
+
+    #[test]
+    fn disks_narrower_than_every_polygon() {
+        let mut s = vec![shape(Some(5)), shape(None)];
+        s[1].phi_range = 0.05;
+        assert_eq!(verdicts(&s, claim_disks_narrower), [OK]);
+        s[1].phi_range = 0.09;
+        assert_eq!(
+            verdicts(&s, claim_disks_narrower),
+            [NO],
+            "equal is not narrower"
+        );
+        assert_eq!(verdicts(&s[..1], claim_disks_narrower), [NT]);
+    }
+
+    fn jump(z: f64, spans_gap: bool) -> Jump {
+        Jump {
+            branch: "down".into(),
+            from_gamma: 3.4,
+            to_gamma: 3.1,
+            from_phi: 0.79,
+            to_phi: 0.84,
+            size: 0.05,
+            z,
+            spans_gap,
+        }
+    }
+
+    #[test]
+    fn discontinuity_for_n_at_least_13_and_none_for_disks() {
+        let mut s = vec![shape(Some(14)), shape(None)];
+        s[0].largest_jump = Some(jump(3.01, true));
+        s[0].taps_in_gap = 0.02;
+        s[1].largest_jump = Some(jump(3.01, false));
+        assert_eq!(verdicts(&s, claim_discontinuity), [OK, OK, OK]);
+        s[0].largest_jump = Some(jump(3.0, true));
+        assert_eq!(
+            verdicts(&s, claim_discontinuity)[0],
+            NO,
+            "3 SEM is not beyond 3"
+        );
+        s[0].taps_in_gap = 0.019;
+        assert_eq!(verdicts(&s, claim_discontinuity)[1], NO);
+        s[1].largest_jump = Some(jump(5.0, true));
+        assert_eq!(
+            verdicts(&s, claim_discontinuity)[2],
+            NO,
+            "disks with a jump"
+        );
+        assert_eq!(verdicts(&s[1..], claim_discontinuity)[0], NT, "no N ≥ 13");
+    }
+
+    #[test]
+    fn dphi_trends_by_shape() {
+        let mut s = vec![shape(Some(3)), shape(Some(5)), shape(Some(8))];
+        assert_eq!(verdicts(&s, claim_dphi_trends), [NT, NT, NT]);
+        s[0].dphi_high_minus_low = Some(0.001);
+        s[0].dphi_error = Some(0.0005);
+        s[1].dphi_high_minus_low = Some(0.0019);
+        s[1].dphi_error = Some(0.001);
+        s[2].dphi_high_minus_low = Some(-0.001);
+        s[2].dphi_error = Some(0.0005);
+        assert_eq!(verdicts(&s, claim_dphi_trends), [OK, OK, OK]);
+        s[0].dphi_high_minus_low = Some(-0.001);
+        s[1].dphi_high_minus_low = Some(0.0021);
+        s[2].dphi_high_minus_low = Some(0.001);
+        assert_eq!(verdicts(&s, claim_dphi_trends), [NO, NO, NO]);
+    }
 }

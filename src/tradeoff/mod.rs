@@ -398,25 +398,7 @@ fn run_unit<S: Scalar>(design: &Design, cell: &Cell, pile: usize) -> Result<Unit
         Err(e) => return Err(e.to_string()),
     }
     if pile == 0 {
-        let mut awake = session.world().clone();
-        awake.set_sleep(false);
-        let mass: f64 = awake.masses().map(|m| m.to_f64()).sum();
-        let g = awake.config().gravity.y.to_f64().abs().max(1e-12);
-        let energy =
-            |w: &crate::world::World<S>| measure::kinetic_energy(w) + measure::potential_energy(w);
-        let e0 = energy(&awake);
-        let hold = (10.0 / scene.solver.dt).ceil() as usize;
-        let mut ok = true;
-        for _ in 0..hold {
-            if awake.step().is_err() {
-                ok = false;
-                break;
-            }
-        }
-        if ok {
-            u.energy_drift =
-                Some((energy(&awake) - e0) / (mass * g * scene.particles.radius.max(1e-12)));
-        }
+        u.energy_drift = energy_drift(session.world(), &scene);
     }
     loop {
         let t = thread_cpu_ms();
@@ -445,6 +427,23 @@ fn run_unit<S: Scalar>(design: &Design, cell: &Cell, pile: usize) -> Result<Unit
         }
     }
     Ok(u)
+}
+
+/// (E(end) − E(start)) / (M g r) of a copy of the settled pile `w` held awake (sleeping off)
+/// for 10 time units; `None` if a step fails.
+fn energy_drift<S: Scalar>(w: &crate::world::World<S>, scene: &Scene) -> Option<f64> {
+    let mut awake = w.clone();
+    awake.set_sleep(false);
+    let mass: f64 = awake.masses().map(|m| m.to_f64()).sum();
+    let g = awake.config().gravity.y.to_f64().abs().max(1e-12);
+    let energy =
+        |w: &crate::world::World<S>| measure::kinetic_energy(w) + measure::potential_energy(w);
+    let e0 = energy(&awake);
+    let hold = (10.0 / scene.solver.dt).ceil() as usize;
+    for _ in 0..hold {
+        awake.step().ok()?;
+    }
+    Some((energy(&awake) - e0) / (mass * g * scene.particles.radius.max(1e-12)))
 }
 
 /// The closed-form probes under one cell's settings (a step error is a result: the setting is

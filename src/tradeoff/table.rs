@@ -134,6 +134,9 @@ fn mark(c: &CellResult) -> &'static str {
 }
 
 /// The tables and the conclusions.
+///
+/// Long: it writes tradeoff.md top to bottom, one table after another; each block is one
+/// table's columns, so splitting would only move the column lists apart from their headers.
 #[allow(clippy::too_many_lines)]
 pub fn markdown(t: &Tradeoff) -> String {
     let d = &t.design;
@@ -285,6 +288,8 @@ pub fn markdown(t: &Tradeoff) -> String {
 }
 
 /// The conclusions, each decided by a stated rule.
+///
+/// Long: one paragraph per conclusion, each with its rule beside the numbers it reads.
 pub fn conclusions(t: &Tradeoff) -> String {
     let mut s = String::from("\n### What the run decides (by rule)\n\n");
     // The ruler's resolution: how large a difference in φ the design can tell from noise.
@@ -414,6 +419,8 @@ pub fn conclusions(t: &Tradeoff) -> String {
 
 /// The Pareto plot: cost (ms per tap, log) against the largest |φ − φ_ref| over Γ, with the
 /// 95 % interval of that error as a bar; one colour per solver, one marker per scalar.
+///
+/// Long: one chart's drawing, step by step (axes, series per solver, bars, legend).
 pub fn plot(t: &Tradeoff, stem: &Path) -> Result<(), String> {
     use plotters::prelude::*;
     crate::report::register_font();
