@@ -118,6 +118,58 @@ pub enum SolverKind {
     SoftStep,
 }
 
+/// What a scene file allows for `solver.kind`.
+pub const SOLVER_KINDS_ALLOWED: &str =
+    "\"box2d_2x\" (the paper's solver) or \"soft_step\" (Box2D v3's)";
+
+impl SolverKind {
+    /// As scene files write it: "box2d_2x" or "soft_step".
+    pub const fn name(self) -> &'static str {
+        match self {
+            SolverKind::Box2d2x => "box2d_2x",
+            SolverKind::SoftStep => "soft_step",
+        }
+    }
+
+    pub fn parse(name: &str) -> Option<SolverKind> {
+        [SolverKind::Box2d2x, SolverKind::SoftStep]
+            .into_iter()
+            .find(|k| k.name() == name)
+    }
+
+    /// The paper's solver (which a resolved scene leaves implicit).
+    pub fn is_box2d_2x(&self) -> bool {
+        *self == SolverKind::Box2d2x
+    }
+}
+
+impl serde::Serialize for SolverKind {
+    fn serialize<Z: serde::Serializer>(&self, s: Z) -> Result<Z::Ok, Z::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+/// Only the two names; anything else is refused with what is allowed.
+impl<'de> serde::Deserialize<'de> for SolverKind {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = SolverKind;
+            fn expecting(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+                write!(f, "solver.kind: {SOLVER_KINDS_ALLOWED}")
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<SolverKind, E> {
+                SolverKind::parse(v).ok_or_else(|| {
+                    E::custom(format!(
+                        "solver.kind: {v:?} is not a solver (allowed: {SOLVER_KINDS_ALLOWED})"
+                    ))
+                })
+            }
+        }
+        d.deserialize_str(V)
+    }
+}
+
 /// Knobs of the soft step. Defaults ([`SoftStepParams::defaults`]): Box2D v3's
 /// (`b2DefaultWorldDef`) in the paper's units, and polytap's push-out slop.
 #[derive(Copy, Clone, Debug, PartialEq)]
@@ -278,13 +330,6 @@ impl<S: Scalar> WorldConfig<S> {
     /// solver's knobs here, the rest in `validate_world`.
     pub fn validate(&self) -> Result<(), ConfigError> {
         let z = S::ZERO;
-        let bad = |name: &'static str, value: S, allowed: &'static str| {
-            Err(ConfigError {
-                name,
-                value: value.to_f64(),
-                allowed,
-            })
-        };
         let s = &self.solver;
         if s.dt <= z || s.dt > S::ONE {
             return bad("solver.dt", s.dt, "0 < dt ≤ 1 (the paper uses 0.0353553)");
@@ -349,13 +394,6 @@ impl<S: Scalar> WorldConfig<S> {
     /// Materials, gravity, the box, the rest criterion, density and the state bounds.
     fn validate_world(&self) -> Result<(), ConfigError> {
         let z = S::ZERO;
-        let bad = |name: &'static str, value: S, allowed: &'static str| {
-            Err(ConfigError {
-                name,
-                value: value.to_f64(),
-                allowed,
-            })
-        };
         for (name, m) in [
             (
                 "materials.particle_particle",
@@ -422,6 +460,15 @@ impl<S: Scalar> WorldConfig<S> {
         }
         Ok(())
     }
+}
+
+/// The refusal of `name` = `value`, saying what is allowed.
+fn bad<S: Scalar>(name: &'static str, value: S, allowed: &'static str) -> Result<(), ConfigError> {
+    Err(ConfigError {
+        name,
+        value: value.to_f64(),
+        allowed,
+    })
 }
 
 fn friction_name(pair: &'static str) -> &'static str {

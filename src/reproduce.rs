@@ -17,7 +17,6 @@ use crate::report::{self, figures, summary};
 use crate::run::{RunEnd, RunOptions};
 use crate::rundir::RunError;
 use crate::scene::{Ramp, Scene, ShapeSpec};
-use crate::shape::{MAX_POLYGON_SIDES, MIN_POLYGON_SIDES};
 use crate::sweep::{self, Job, JobOutcome, Manifest, Role};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -78,15 +77,11 @@ pub fn default_shapes(preset: &str) -> Result<Vec<ShapeSpec>, String> {
 pub fn parse_shapes(s: &str) -> Result<Vec<ShapeSpec>, String> {
     let mut out = Vec::new();
     for part in s.split(',').map(str::trim).filter(|p| !p.is_empty()) {
-        let spec = ShapeSpec::parse_cli(part)
-            .map_err(|_| format!("--shapes: {part:?} is not a shape (allowed: numbers of sides {MIN_POLYGON_SIDES}..={MAX_POLYGON_SIDES} and \"disk\", comma-separated)"))?;
-        if let ShapeSpec::Sides(n) = spec {
-            if n < MIN_POLYGON_SIDES as i64 || n > MAX_POLYGON_SIDES as i64 {
-                return Err(format!(
-                    "--shapes: {n} sides is out of range (allowed: {MIN_POLYGON_SIDES}..={MAX_POLYGON_SIDES}, or \"disk\")"
-                ));
-            }
+        let spec = match part.parse::<i64>() {
+            Ok(n) => ShapeSpec::sides(n),
+            Err(_) => ShapeSpec::named(part),
         }
+        .map_err(|e| format!("--shapes: {e}; comma-separated"))?;
         if !out.contains(&spec) {
             out.push(spec);
         }
@@ -100,7 +95,7 @@ pub fn parse_shapes(s: &str) -> Result<Vec<ShapeSpec>, String> {
 fn slug(spec: &ShapeSpec) -> String {
     match spec {
         ShapeSpec::Sides(n) => format!("n{n:02}"),
-        ShapeSpec::Name(_) => "disk".into(),
+        ShapeSpec::Disk => "disk".into(),
     }
 }
 
@@ -118,7 +113,7 @@ pub fn plan(
     let mut jobs = Vec::new();
     for (i, spec) in shapes.iter().enumerate() {
         let mut s = base.clone();
-        s.particles.shape = spec.clone();
+        s.particles.shape = *spec;
         // The i-th shape of --shapes gets seed base + i. (Seeding by shape, base + N, would let
         // sweeps of different shape lists share runs; trying it exposed the deep-contact
         // warm-start collapse fixed in contact.rs. Not changed yet: it renews every sample.)
@@ -141,7 +136,7 @@ pub fn plan(
     let fine = &sweep.fine;
     for r in 1..=realizations {
         let mut s = base.clone();
-        s.particles.shape = fine.shape.clone();
+        s.particles.shape = fine.shape;
         s.preparation.seed = base.preparation.seed + fine.seed_offset + r as u64;
         s.protocol.ramp = Some(fine.ramp.clone());
         s.protocol.levels = None;

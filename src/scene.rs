@@ -56,55 +56,99 @@ fn default_scalar() -> ScalarKind {
     ScalarKind::Fixed
 }
 
-/// A shape in a scene file: a number of sides, or the word "disk".
-#[derive(Clone, Debug, PartialEq, Serialize)]
-#[serde(untagged)]
+/// A shape in a scene file: a number of sides in `MIN_POLYGON_SIDES..=MAX_POLYGON_SIDES`, or
+/// the word "disk" (any case). Only valid shapes exist: the parser and `--shape` refuse the
+/// rest with what is allowed.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
 pub enum ShapeSpec {
-    Sides(i64),
-    Name(String),
+    Sides(u8),
+    Disk,
 }
 
-/// An integer or a string; anything else (`5.0`, `true`, a table) is refused with what is
-/// allowed, not serde's "did not match any variant of untagged enum".
+/// What a scene file allows for `particles.shape`.
+const SHAPES_ALLOWED: &str =
+    "a whole number of sides 3..=64 (written without a decimal point), or \"disk\"";
+
+impl ShapeSpec {
+    /// A polygon of `n` sides, if `n` is in range.
+    pub fn sides(n: i64) -> Result<ShapeSpec, String> {
+        match u8::try_from(n) {
+            Ok(k) if (MIN_POLYGON_SIDES..=MAX_POLYGON_SIDES).contains(&u32::from(k)) => {
+                Ok(ShapeSpec::Sides(k))
+            }
+            _ => Err(format!(
+                "{n} sides is out of range (allowed: {SHAPES_ALLOWED})"
+            )),
+        }
+    }
+
+    /// "disk" (any case), or an error naming the word.
+    pub fn named(s: &str) -> Result<ShapeSpec, String> {
+        if s.eq_ignore_ascii_case("disk") {
+            Ok(ShapeSpec::Disk)
+        } else {
+            Err(format!(
+                "{} is not a shape (allowed: {SHAPES_ALLOWED})",
+                clip(s)
+            ))
+        }
+    }
+
+    /// `--shape` and `--shapes` items: a number of sides or "disk".
+    pub fn parse_cli(s: &str) -> Result<ShapeSpec, String> {
+        let r = match s.parse::<i64>() {
+            Ok(n) => ShapeSpec::sides(n),
+            Err(_) => ShapeSpec::named(s),
+        };
+        r.map_err(|e| format!("--shape {s:?}: {e}"))
+    }
+
+    pub fn label(&self) -> String {
+        match self {
+            ShapeSpec::Sides(n) => n.to_string(),
+            ShapeSpec::Disk => "disk".into(),
+        }
+    }
+
+    pub fn kind(self) -> ShapeKind {
+        match self {
+            ShapeSpec::Sides(n) => ShapeKind::Polygon(n),
+            ShapeSpec::Disk => ShapeKind::Disk,
+        }
+    }
+}
+
+/// As the file writes it: an integer, or "disk".
+impl Serialize for ShapeSpec {
+    fn serialize<Z: serde::Serializer>(&self, s: Z) -> Result<Z::Ok, Z::Error> {
+        match self {
+            ShapeSpec::Sides(n) => s.serialize_i64(i64::from(*n)),
+            ShapeSpec::Disk => s.serialize_str("disk"),
+        }
+    }
+}
+
+/// An integer in range or "disk"; anything else (`2`, `5.0`, `true`, "hexagon", a table) is
+/// refused with what is allowed, naming the key.
 impl<'de> Deserialize<'de> for ShapeSpec {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         struct V;
         impl serde::de::Visitor<'_> for V {
             type Value = ShapeSpec;
             fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-                write!(
-                    f,
-                    "particles.shape: a whole number of sides {MIN_POLYGON_SIDES}..={MAX_POLYGON_SIDES} (written without a decimal point), or \"disk\""
-                )
+                write!(f, "particles.shape: {SHAPES_ALLOWED}")
             }
             fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<ShapeSpec, E> {
-                Ok(ShapeSpec::Sides(v))
+                ShapeSpec::sides(v).map_err(|e| E::custom(format!("particles.shape: {e}")))
             }
             fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<ShapeSpec, E> {
-                Ok(ShapeSpec::Sides(i64::try_from(v).unwrap_or(i64::MAX)))
+                self.visit_i64(i64::try_from(v).unwrap_or(i64::MAX))
             }
             fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<ShapeSpec, E> {
-                Ok(ShapeSpec::Name(v.to_string()))
+                ShapeSpec::named(v).map_err(|e| E::custom(format!("particles.shape: {e}")))
             }
         }
         d.deserialize_any(V)
-    }
-}
-
-impl ShapeSpec {
-    pub fn parse_cli(s: &str) -> Result<ShapeSpec, String> {
-        if s.eq_ignore_ascii_case("disk") {
-            return Ok(ShapeSpec::Name("disk".into()));
-        }
-        s.parse::<i64>().map(ShapeSpec::Sides).map_err(|_| {
-            format!("--shape {s:?} is not a shape (allowed: a number of sides {MIN_POLYGON_SIDES}..={MAX_POLYGON_SIDES}, or \"disk\")")
-        })
-    }
-    pub fn label(&self) -> String {
-        match self {
-            ShapeSpec::Sides(n) => n.to_string(),
-            ShapeSpec::Name(s) => s.clone(),
-        }
     }
 }
 
@@ -199,8 +243,8 @@ pub struct SolverSection {
     pub deep_warm_start: bool,
     /// "box2d_2x" (the paper's solver; the default, left out of a written scene) or
     /// "soft_step" (Box2D v3's; `soft.rs`).
-    #[serde(skip_serializing_if = "is_box2d_2x")]
-    pub kind: String,
+    #[serde(skip_serializing_if = "SolverKind::is_box2d_2x")]
+    pub kind: SolverKind,
     /// Soft step only: sub-steps per step (default 4).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub substeps: Option<i64>,
@@ -221,20 +265,12 @@ pub struct SolverSection {
 }
 
 /// The solver names a scene file accepts for `solver.kind`.
-pub const SOLVER_KINDS: [&str; 2] = ["box2d_2x", "soft_step"];
-
-fn is_box2d_2x(kind: &str) -> bool {
-    kind == SOLVER_KINDS[0]
-}
+pub const SOLVER_KINDS: [&str; 2] = [SolverKind::Box2d2x.name(), SolverKind::SoftStep.name()];
 
 impl SolverSection {
-    /// The solver this section names (validated by [`Scene::validate`]).
+    /// The solver this section names.
     pub fn solver_kind(&self) -> SolverKind {
-        if self.kind == SOLVER_KINDS[1] {
-            SolverKind::SoftStep
-        } else {
-            SolverKind::Box2d2x
-        }
+        self.kind
     }
 }
 
@@ -253,7 +289,7 @@ impl Default for SolverSection {
             max_rotation: core::f64::consts::FRAC_PI_2,
             block_solver: true,
             deep_warm_start: true,
-            kind: SOLVER_KINDS[0].into(),
+            kind: SolverKind::Box2d2x,
             substeps: None,
             contact_hertz: None,
             damping_ratio: None,
@@ -384,10 +420,7 @@ impl Scene {
     }
 
     pub fn shape_kind(&self) -> ShapeKind {
-        match &self.particles.shape {
-            ShapeSpec::Sides(n) => ShapeKind::Polygon(*n as u8),
-            ShapeSpec::Name(_) => ShapeKind::Disk,
-        }
+        self.particles.shape.kind()
     }
 
     /// Check every value; the error names the key and says what is allowed.
@@ -411,27 +444,6 @@ impl Scene {
     /// particles.* and box.*: the shape, the sizes, and a box wider than one particle.
     fn validate_particles_and_box(&self) -> Result<(), SceneError> {
         let p = &self.particles;
-        match &p.shape {
-            ShapeSpec::Sides(n)
-                if *n < MIN_POLYGON_SIDES as i64 || *n > MAX_POLYGON_SIDES as i64 =>
-            {
-                return Err(SceneError::key(
-                    "particles.shape",
-                    format!("{n} sides"),
-                    &format!("{MIN_POLYGON_SIDES}..={MAX_POLYGON_SIDES} sides, or \"disk\""),
-                ));
-            }
-            ShapeSpec::Name(s) if !s.eq_ignore_ascii_case("disk") => {
-                return Err(SceneError::key(
-                    "particles.shape",
-                    format!("{} is not a shape", clip(s)),
-                    &format!(
-                        "a number of sides {MIN_POLYGON_SIDES}..={MAX_POLYGON_SIDES}, or \"disk\""
-                    ),
-                ));
-            }
-            _ => {}
-        }
         if p.count < 1 || p.count > 100_000 {
             return Err(SceneError::key("particles.count", p.count, "1 to 100000"));
         }
@@ -549,13 +561,6 @@ impl Scene {
     /// solver.kind and the soft step's knobs (refused under "box2d_2x").
     fn validate_soft_step(&self) -> Result<(), SceneError> {
         let (p, s) = (&self.particles, &self.solver);
-        if !SOLVER_KINDS.contains(&s.kind.as_str()) {
-            return Err(SceneError::key(
-                "solver.kind",
-                clip(&s.kind),
-                "\"box2d_2x\" (the paper's solver) or \"soft_step\" (Box2D v3's)",
-            ));
-        }
         if s.solver_kind() == SolverKind::Box2d2x {
             for (key, given) in [
                 ("solver.substeps", s.substeps.is_some()),

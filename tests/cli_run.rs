@@ -220,7 +220,7 @@ fn every_bad_input_exits_2_with_a_message_naming_the_problem() {
                 "--shape".into(),
                 "2".into(),
             ],
-            "particles.shape",
+            "--shape \"2\": 2 sides is out of range",
         ),
         (
             vec![

@@ -98,7 +98,7 @@ fn quick_and_tiny_are_the_paper_physics_on_other_schedules() {
         a.protocol = b.protocol.clone();
         a.preparation = b.preparation.clone();
         a.particles.count = b.particles.count;
-        a.particles.shape = b.particles.shape.clone();
+        a.particles.shape = b.particles.shape;
         assert_eq!(
             a.to_toml(),
             b.to_toml(),

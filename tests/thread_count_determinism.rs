@@ -14,7 +14,7 @@ fn jobs(root: &Path) -> Vec<Job> {
         ShapeSpec::Sides(3),
         ShapeSpec::Sides(6),
         ShapeSpec::Sides(14),
-        ShapeSpec::Name("disk".into()),
+        ShapeSpec::Disk,
     ];
     shapes
         .into_iter()
@@ -30,7 +30,7 @@ fn jobs(root: &Path) -> Vec<Job> {
             s.protocol.levels = Some(vec![4.0, 2.0]);
             if i == 1 {
                 // One run with the soft-step solver.
-                s.solver.kind = "soft_step".into();
+                s.solver.kind = polytap::config::SolverKind::SoftStep;
                 s.solver.contact_margin = 0.02;
             }
             Job {

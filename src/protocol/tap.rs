@@ -25,23 +25,7 @@ pub fn tap<S: Scalar>(
     stop: Option<&AtomicBool>,
 ) -> Result<TapOutcome, StepError> {
     w.tap(gamma);
-    let mut steps = 0u64;
-    while !w.is_at_rest() && steps < cap {
-        w.step()?;
-        steps += 1;
-        if steps % 256 == 0 && stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
-            return Ok(TapOutcome {
-                steps,
-                settled: false,
-                interrupted: true,
-            });
-        }
-    }
-    Ok(TapOutcome {
-        steps,
-        settled: w.is_at_rest(),
-        interrupted: false,
-    })
+    step_to_rest(w, cap, stop, 256)
 }
 
 /// Step `w` until it is at rest, at most `cap` steps (none if it already is). `stop` is polled
@@ -51,11 +35,21 @@ pub fn settle<S: Scalar>(
     cap: u64,
     stop: Option<&AtomicBool>,
 ) -> Result<TapOutcome, StepError> {
+    step_to_rest(w, cap, stop, 1)
+}
+
+/// Step until at rest or `cap` steps, polling `stop` every `poll` steps.
+fn step_to_rest<S: Scalar>(
+    w: &mut World<S>,
+    cap: u64,
+    stop: Option<&AtomicBool>,
+    poll: u64,
+) -> Result<TapOutcome, StepError> {
     let mut steps = 0u64;
     while !w.is_at_rest() && steps < cap {
         w.step()?;
         steps += 1;
-        if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
+        if steps % poll == 0 && stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
             return Ok(TapOutcome {
                 steps,
                 settled: false,

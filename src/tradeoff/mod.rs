@@ -301,7 +301,7 @@ impl Design {
     /// contact margin, as `estimate` uses it).
     pub fn scene(&self, cell: &Cell, k: usize) -> Result<Scene, String> {
         let mut s = Scene::preset("paper").map_err(|e| e.to_string())?;
-        s.particles.shape = self.shape.clone();
+        s.particles.shape = self.shape;
         s.particles.count = self.particles;
         s.preparation.seed = self.seed + k as u64;
         s.scalar = crate::num::ScalarKind::parse(&cell.scalar).ok_or_else(|| {
@@ -313,7 +313,14 @@ impl Design {
             )
         })?;
         s.solver.dt *= cell.dt_factor;
-        s.solver.kind = cell.solver.clone();
+        s.solver.kind = crate::config::SolverKind::parse(&cell.solver).ok_or_else(|| {
+            format!(
+                "{}: solver {:?} (allowed: {})",
+                cell.label(),
+                cell.solver,
+                crate::config::SOLVER_KINDS_ALLOWED
+            )
+        })?;
         if cell.is_soft() {
             s.solver.substeps = Some(i64::from(cell.substeps));
             s.solver.contact_margin = s.solver.contact_margin.max(0.02);
