@@ -154,11 +154,17 @@ pub fn read_file(path: &Path) -> Result<Vec<TapRow>, RunError> {
     Ok(rows)
 }
 
-/// Keep the header and the rows of taps `1..=taps_done` (the rest is redone bit-exactly).
+/// Keep the header and the rows of taps `1..=taps_done` (the rest is redone bit-exactly). The
+/// file's own header is kept (its rows are kept as written, whatever their column order).
 pub fn truncate(dir: &Path, taps_done: u64) -> Result<(), RunError> {
     let path = dir.join(TAPS_FILE);
     let rows = read_file(&path)?;
-    let mut out = format!("{TAPS_HEADER}\n");
+    let header = std::fs::read_to_string(&path)
+        .ok()
+        .and_then(|t| t.lines().next().map(str::to_string))
+        .filter(|h| !h.is_empty())
+        .unwrap_or_else(|| TAPS_HEADER.to_string());
+    let mut out = format!("{header}\n");
     for r in rows.iter().filter(|r| r.tap <= taps_done) {
         out.push_str(&r.line);
         out.push('\n');
@@ -246,6 +252,26 @@ mod tests {
             ..r.clone()
         };
         assert_eq!(strip(&other[0]), strip(&plain[0]));
+    }
+
+    #[test]
+    fn truncating_keeps_the_files_own_header_above_its_rows() {
+        let d = scratch("truncate");
+        let names: Vec<&str> = TAPS_HEADER.split(',').rev().collect();
+        let values: Vec<&str> = ROW.split(',').rev().collect();
+        let second = ROW.replacen("1,", "2,", 1);
+        let values2: Vec<&str> = second.split(',').rev().collect();
+        let text = format!(
+            "{}\n{}\n{}\n",
+            names.join(","),
+            values.join(","),
+            values2.join(",")
+        );
+        std::fs::write(d.join(TAPS_FILE), &text).unwrap();
+        truncate(&d, 1).unwrap();
+        let kept = std::fs::read_to_string(d.join(TAPS_FILE)).unwrap();
+        assert_eq!(kept, format!("{}\n{}\n", names.join(","), values.join(",")));
+        assert_eq!(read(&d).unwrap().len(), 1);
     }
 
     #[test]
