@@ -28,7 +28,7 @@
 
 use crate::num::{Fx, Scalar, ScalarKind};
 use crate::protocol::schedule::Schedule;
-use crate::protocol::session::{Session, TapEnd};
+use crate::protocol::session::TapEnd;
 use crate::rundir::RunError;
 use crate::scene::{SOLVER_KINDS, Scene};
 use crate::sweep::Job;
@@ -131,7 +131,7 @@ fn measure<S: Scalar>(
         taps_per_level: taps as u64,
         average_last: 0,
     };
-    let mut session = Session::<S>::new(&scene)?.with_schedule(schedule);
+    let mut session = scene.session::<S>()?.with_schedule(schedule);
     let t0 = thread_cpu_ms();
     session.settle(None).map_err(|e| failed(&e))?;
     let settle_ms = thread_cpu_ms() - t0;

@@ -51,6 +51,7 @@ impl From<SessionError> for RunError {
     fn from(e: SessionError) -> Self {
         match e {
             SessionError::Input(m) => RunError::Input(m),
+            e @ SessionError::Placement(_) => RunError::Input(e.to_string()),
             e @ SessionError::Step { .. } => RunError::Failed(e.to_string()),
         }
     }
@@ -103,7 +104,7 @@ fn drive<S: Scalar>(
     lock: Option<RunLock>,
 ) -> Result<RunEnd, RunError> {
     let started = Instant::now();
-    let Some(mut session) = Session::<S>::new_until(scene, Some(&opts.stop))? else {
+    let Some(mut session) = scene.session_until::<S>(Some(&opts.stop))? else {
         if !opts.quiet {
             let label = opts.label.as_deref().map(|l| format!("{l}: "));
             let after = if lock.is_some() {

@@ -19,6 +19,7 @@ use crate::config::{
 use crate::num::{Fx, Scalar, ScalarKind, Vec2};
 use crate::protocol::deposition::{ColumnStart, PlacementError, column_start};
 use crate::protocol::schedule::{Level, Schedule};
+use crate::protocol::session::{Plan, Session, SessionError};
 use crate::shape::{MAX_POLYGON_SIDES, MIN_POLYGON_SIDES, Shape, ShapeError, ShapeKind};
 use core::fmt;
 use serde::{Deserialize, Serialize};
@@ -400,6 +401,46 @@ impl Scene {
         })?;
         scene.validate()?;
         Ok(scene)
+    }
+
+    /// The protocol session of this scene: its particles placed (seeded), on its schedule.
+    pub fn session<S: Scalar>(&self) -> Result<Session<S>, SessionError> {
+        self.session_until(None)?
+            .ok_or_else(|| SessionError::Input("interrupted while placing".into()))
+    }
+
+    /// [`Scene::session`], polling `stop` while placing; `None` if it was set. A box that
+    /// cannot hold the particles is an input error naming the key to change.
+    pub fn session_until<S: Scalar>(
+        &self,
+        stop: Option<&core::sync::atomic::AtomicBool>,
+    ) -> Result<Option<Session<S>>, SessionError> {
+        let plan = Plan {
+            config: self.world_config::<S>(),
+            shape: self
+                .shape::<S>()
+                .map_err(|e| SessionError::Input(e.to_string()))?,
+            count: self.particles.count.max(0) as usize,
+            seed: self.preparation.seed,
+            schedule: self.schedule(),
+            settle_cap: self.preparation.settle_step_cap.max(0) as u64,
+            step_cap: self.protocol.step_cap.max(0) as u64,
+        };
+        Session::place(plan, stop).map_err(|e| match e {
+            SessionError::Placement(PlacementError::TooNarrow { needed }) => {
+                SessionError::Input(format!(
+                    "box.width: {} is too narrow to place particles (allowed: more than {needed})",
+                    self.container.width
+                ))
+            }
+            SessionError::Placement(PlacementError::TooHigh { placed, height }) => {
+                SessionError::Input(format!(
+                    "box.height: only {placed} of {} particles found a place below {} (the loose column grew to {height:.1}); allowed: a taller or wider box, or fewer particles",
+                    self.particles.count, self.container.height
+                ))
+            }
+            e => e,
+        })
     }
 
     /// A built-in preset by name.

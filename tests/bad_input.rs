@@ -780,7 +780,8 @@ fn every_numeric_key_at_its_extremes_is_refused_or_runs() {
             };
             // Runs: placement, 50 steps and one short tap; a clean error is allowed, a panic
             // is not (the test would fail with it).
-            let mut w = polytap::protocol::session::Session::<Fx>::new(&scene)
+            let mut w = scene
+                .session::<Fx>()
                 .unwrap_or_else(|e| panic!("{key} = {v} validated but cannot be built: {e}"))
                 .into_world();
             for _ in 0..50 {

@@ -2,7 +2,6 @@
 //! loading a checkpoint and saving it again are identical to the original file, for both
 //! scalars, and the loaded world has the same state hash as the saved one.
 
-use polytap::protocol::session::Session;
 use polytap::run::{self, RunOptions};
 use polytap::scene::Scene;
 use polytap::state::checkpoint::{self, WorldSnapshot};
@@ -49,11 +48,11 @@ fn roundtrip(scalar: &str) {
 }
 
 fn through_world<S: polytap::num::Scalar>(s: &Scene, snap: &WorldSnapshot) {
-    let mut w = Session::<S>::new(s).unwrap().into_world();
+    let mut w = s.session::<S>().unwrap().into_world();
     snap.restore(&mut w).unwrap();
     let again = WorldSnapshot::capture(&w);
     assert_eq!(&again, snap);
-    let mut w2 = Session::<S>::new(s).unwrap().into_world();
+    let mut w2 = s.session::<S>().unwrap().into_world();
     again.restore(&mut w2).unwrap();
     assert_eq!(state_hash(&w2), state_hash(&w));
 }

@@ -19,7 +19,6 @@
 
 use polytap::measure;
 use polytap::num::{Fx, Scalar};
-use polytap::protocol::session::Session;
 use polytap::protocol::tap::tap;
 use polytap::scene::{Scene, ShapeSpec};
 
@@ -28,7 +27,7 @@ fn a_hard_landing_does_not_collapse_the_pile() {
     let mut scene = Scene::preset("quick").unwrap();
     scene.particles.shape = ShapeSpec::Sides(14);
     scene.preparation.seed = 15;
-    let mut w = Session::<Fx>::new(&scene).unwrap().into_world();
+    let mut w = scene.session::<Fx>().unwrap().into_world();
     assert!(
         polytap::scenes::settle(&mut w, 20_000).unwrap().is_some(),
         "the deposit did not settle"

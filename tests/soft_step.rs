@@ -202,9 +202,7 @@ fn a_contact_that_renames_its_points_keeps_its_impulses_and_the_pile_rests() {
     let bytes = std::fs::read(dir.join("checkpoint.bin")).unwrap();
     let (_, data) = polytap::state::checkpoint::decode_any(&bytes).unwrap();
     let scene = polytap::rundir::read_scene(&dir).unwrap();
-    let mut w = polytap::protocol::session::Session::<Fx>::new(&scene)
-        .unwrap()
-        .into_world();
+    let mut w = scene.session::<Fx>().unwrap().into_world();
     data.world.restore(&mut w).unwrap();
     let o = polytap::protocol::tap::tap(&mut w, Fx::from_f64(3.9), 1000, None).unwrap();
     assert!(o.settled, "rests within 1000 steps: {} steps", o.steps);

@@ -23,7 +23,6 @@ use polytap::estimate::thread_cpu_ms;
 use polytap::measure;
 use polytap::num::{Fx, Rot, Scalar, ScalarKind, Vec2};
 use polytap::protocol::tap::tap;
-use polytap::protocol::session::Session;
 use polytap::scene::{Scene, preset_text};
 use polytap::shape::ShapeKind;
 use polytap::world::{BodyInit, World};
@@ -252,7 +251,7 @@ impl Box2d {
             m.particle_wall.restitution,
         );
         // Placement: polytap's, in the default scalar (the Fx run starts from the same poses).
-        let start = Session::<Fx>::new(scene).map_err(|e| e.to_string())?.into_world();
+        let start = scene.session::<Fx>().map_err(|e| e.to_string())?.into_world();
         let shape = scene.shape::<f64>().map_err(|e| e.to_string())?;
         let verts: Vec<(f64, f64)> = shape.vertices().iter().map(|v| (v.x, v.y)).collect();
         for i in 0..start.body_count() {
@@ -405,10 +404,10 @@ fn engine(spec: &EngineSpec, scene: &Scene) -> Result<Box<dyn Engine>, String> {
     Ok(match spec {
         EngineSpec::Polytap { .. } => match scene.scalar_kind() {
             ScalarKind::Fixed => Box::new(Polytap {
-                w: Session::<Fx>::new(scene).map_err(|e| e.to_string())?.into_world(),
+                w: scene.session::<Fx>().map_err(|e| e.to_string())?.into_world(),
             }),
             ScalarKind::F64 => Box::new(Polytap {
-                w: Session::<f64>::new(scene).map_err(|e| e.to_string())?.into_world(),
+                w: scene.session::<f64>().map_err(|e| e.to_string())?.into_world(),
             }),
         },
         EngineSpec::Box2d(o) => Box::new(Box2d::new(scene, *o)?),

@@ -10,10 +10,10 @@
 //!
 //! ```
 //! use polytap::num::Fx;
-//! use polytap::protocol::session::{Session, TapEnd};
+//! use polytap::protocol::session::TapEnd;
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! let scene = polytap::scene::Scene::preset("tiny")?; // 30 pentagons, 6 taps
-//! let mut s = Session::<Fx>::new(&scene)?;
+//! let mut s = scene.session::<Fx>()?;
 //! s.settle(None)?;
 //! while let TapEnd::Tap(r) = s.tap(None)? {
 //!     println!("tap {} Γ {} φ {:.4} {}", r.tap, r.gamma, r.packing.phi, r.hash);
@@ -23,13 +23,14 @@
 //! # }
 //! ```
 
+use crate::config::WorldConfig;
 use crate::measure::{self, PackingFraction};
 use crate::num::{Fx, Scalar};
 use crate::protocol::deposition::{PlacementError, random_placement_until};
 use crate::protocol::schedule::{Branch, Schedule, format_gamma};
 use crate::protocol::tap::{settle, tap};
 use crate::rng::Pcg32;
-use crate::scene::Scene;
+use crate::shape::Shape;
 use crate::state::checkpoint::{CheckpointData, CheckpointError, WorldSnapshot};
 use crate::state::hash::{Encoder, StateHash, encode_world};
 use crate::world::{BodyInit, StepError, World};
@@ -39,9 +40,11 @@ use std::sync::atomic::AtomicBool;
 /// Why a session could not go on.
 #[derive(Debug)]
 pub enum SessionError {
-    /// The scene cannot be set up (a box too small for its particles, a bad shape): the
-    /// user's to fix; nothing was simulated.
+    /// The scene cannot be set up (a bad shape, a world the engine refuses): the user's to
+    /// fix; nothing was simulated.
     Input(String),
+    /// The particles do not fit the box (`Scene::session` names the key to change).
+    Placement(PlacementError),
     /// A step failed (`during` says where: the preparation, or which tap at which Γ).
     Step { during: String, error: StepError },
 }
@@ -50,6 +53,7 @@ impl fmt::Display for SessionError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             SessionError::Input(m) => f.write_str(m),
+            SessionError::Placement(e) => write!(f, "{e:?}"),
             SessionError::Step { during, error } => write!(f, "{during}: {error}"),
         }
     }
@@ -111,6 +115,20 @@ pub enum TapEnd {
     Finished,
 }
 
+/// Everything a session starts from: the world's configuration and its one shape, how many
+/// particles to place with which seed, the schedule, and the step caps of settling and of a
+/// tap. Built from a scene by `Scene::session`, or by hand.
+#[derive(Clone, Debug)]
+pub struct Plan<S: Scalar> {
+    pub config: WorldConfig<S>,
+    pub shape: Shape<S>,
+    pub count: usize,
+    pub seed: u64,
+    pub schedule: Schedule,
+    pub settle_cap: u64,
+    pub step_cap: u64,
+}
+
 /// The protocol's state: the world, the RNG after placement, the schedule and the position in
 /// it.
 #[derive(Clone)]
@@ -125,24 +143,41 @@ pub struct Session<S: Scalar> {
 }
 
 impl<S: Scalar> Session<S> {
-    /// Place the scene's particles (seeded random placement, not yet settled), to go through
-    /// the scene's own schedule.
-    pub fn new(scene: &Scene) -> Result<Session<S>, SessionError> {
-        Self::new_until(scene, None)?
-            .ok_or_else(|| SessionError::Input("interrupted while placing".into()))
-    }
-
-    /// [`Session::new`], polling `stop` while placing; `None` if it was set.
-    pub fn new_until(
-        scene: &Scene,
+    /// Place the plan's particles (seeded random placement, not yet settled), polling `stop`
+    /// while placing; `None` if it was set. (`Scene::session` builds the plan of a scene.)
+    pub fn place(
+        plan: Plan<S>,
         stop: Option<&AtomicBool>,
     ) -> Result<Option<Session<S>>, SessionError> {
-        Ok(place(scene, stop)?.map(|(world, rng)| Session {
+        let mut rng = Pcg32::new(plan.seed, 0);
+        let poses = match random_placement_until(
+            &plan.shape,
+            plan.count,
+            &plan.config.container,
+            &mut rng,
+            stop,
+        ) {
+            Ok(p) => p,
+            Err(PlacementError::Interrupted) => return Ok(None),
+            Err(e) => return Err(SessionError::Placement(e)),
+        };
+        let bodies: Vec<BodyInit<S>> = poses
+            .into_iter()
+            .map(|pose| BodyInit {
+                shape: 0,
+                pose,
+                vel: Default::default(),
+                angvel: S::ZERO,
+            })
+            .collect();
+        let world = World::new(plan.config, vec![plan.shape], &bodies)
+            .map_err(|e| SessionError::Input(e.to_string()))?;
+        Ok(Some(Session {
             world,
             rng,
-            schedule: scene.schedule(),
-            settle_cap: scene.preparation.settle_step_cap as u64,
-            step_cap: scene.protocol.step_cap as u64,
+            schedule: plan.schedule,
+            settle_cap: plan.settle_cap,
+            step_cap: plan.step_cap,
             taps_done: 0,
             preparation: None,
         }))
@@ -289,53 +324,4 @@ pub fn tap_hash<S: Scalar>(w: &World<S>, taps_done: u64, rng: &Pcg32) -> StateHa
     e.u64(state);
     e.u64(inc);
     StateHash::of(&e.bytes)
-}
-
-/// The world a scene starts from — particles placed at random (seeded), not yet settled — and
-/// the RNG after placement, polling `stop` while placing (`None` if it was set). A box that
-/// cannot hold the particles is an input error naming the key to change.
-pub fn place<S: Scalar>(
-    scene: &Scene,
-    stop: Option<&AtomicBool>,
-) -> Result<Option<(World<S>, Pcg32)>, SessionError> {
-    let shape = scene
-        .shape::<S>()
-        .map_err(|e| SessionError::Input(e.to_string()))?;
-    let config = scene.world_config::<S>();
-    let mut rng = Pcg32::new(scene.preparation.seed, 0);
-    let poses = match random_placement_until(
-        &shape,
-        scene.particles.count as usize,
-        &config.container,
-        &mut rng,
-        stop,
-    ) {
-        Ok(p) => p,
-        Err(PlacementError::Interrupted) => return Ok(None),
-        Err(PlacementError::TooNarrow { needed }) => {
-            return Err(SessionError::Input(format!(
-                "box.width: {} is too narrow to place particles (allowed: more than {needed})",
-                scene.container.width
-            )));
-        }
-        Err(PlacementError::TooHigh { placed, height }) => {
-            let msg = format!(
-                "box.height: only {placed} of {} particles found a place below {} (the loose column grew to {height:.1}); allowed: a taller or wider box, or fewer particles",
-                scene.particles.count, scene.container.height
-            );
-            return Err(SessionError::Input(msg));
-        }
-    };
-    let bodies: Vec<BodyInit<S>> = poses
-        .into_iter()
-        .map(|pose| BodyInit {
-            shape: 0,
-            pose,
-            vel: Default::default(),
-            angvel: S::ZERO,
-        })
-        .collect();
-    let world =
-        World::new(config, vec![shape], &bodies).map_err(|e| SessionError::Input(e.to_string()))?;
-    Ok(Some((world, rng)))
 }

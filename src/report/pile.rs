@@ -5,7 +5,6 @@
 use super::register_font;
 use crate::measure::packing_fraction;
 use crate::num::{Fx, Scalar, ScalarKind};
-use crate::protocol::session::Session;
 use crate::rundir::{self, RunError};
 use crate::scene::Scene;
 use crate::state::checkpoint::{self, CheckpointData};
@@ -58,7 +57,7 @@ fn draw<S: Scalar>(
     out: &Path,
     ext: &str,
 ) -> Result<(), RunError> {
-    let mut session = Session::<S>::new(scene)?;
+    let mut session = scene.session::<S>()?;
     session
         .restore(data)
         .map_err(|e| RunError::Input(e.to_string()))?;

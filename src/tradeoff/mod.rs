@@ -32,7 +32,7 @@ use crate::estimate::thread_cpu_ms;
 use crate::measure;
 use crate::num::{Fx, Scalar};
 use crate::protocol::schedule::Schedule;
-use crate::protocol::session::{Session, SessionError, Settling, TapEnd};
+use crate::protocol::session::{SessionError, Settling, TapEnd};
 use crate::rundir::{self, RunError};
 use crate::scene::{SOLVER_KINDS, Scene, ShapeSpec};
 use serde::{Deserialize, Serialize};
@@ -372,7 +372,8 @@ fn run_unit<S: Scalar>(design: &Design, cell: &Cell, pile: usize) -> Result<Unit
         taps_per_level: design.taps as u64,
         average_last: (design.taps - design.discard.min(design.taps)) as u64,
     };
-    let mut session = Session::<S>::new(&scene)
+    let mut session = scene
+        .session::<S>()
         .map_err(|e| e.to_string())?
         .with_schedule(schedule);
     let mut u = UnitResult {
