@@ -2,7 +2,8 @@
 //! through a Γ schedule, yielding one [`TapRecord`] per tap (φ, φ_area, height, steps,
 //! settled, state hash). It writes no file and prints nothing; a stop flag is polled inside
 //! every long loop. `polytap run` writes what it yields (run.rs), and the trade-off, the cost
-//! estimate, the benches and the tests drive the same session, so there is one protocol path.
+//! estimate, pile pictures and the tests drive the same session, so there is one protocol
+//! path. (The step benchmarks build never-sleeping worlds in code, `scenes.rs`.)
 //!
 //! The session is a pure function of its scene (and, after [`Session::restore`], of the
 //! checkpoint): the records, the hashes and the state at every tap boundary are the same
