@@ -213,11 +213,6 @@ pub fn check_existing(preset: &str, jobs: &[Job], out: &Path) -> Result<(), Stri
     Ok(())
 }
 
-/// Write `sweep.json`: the plan's preset and runs (call `check_existing` first).
-pub fn write_plan_file(preset: &str, jobs: &[Job], out: &Path) -> Result<(), String> {
-    Manifest::of(preset, jobs).write(out)
-}
-
 /// How a reproduce ended.
 #[derive(Debug)]
 pub enum ReproduceEnd {
@@ -239,7 +234,9 @@ pub fn reproduce(
 ) -> Result<ReproduceEnd, RunError> {
     let jobs = plan(preset, shapes, realizations, particles, out).map_err(RunError::Input)?;
     check_existing(preset, &jobs, out).map_err(RunError::Input)?;
-    write_plan_file(preset, &jobs, out).map_err(RunError::Failed)?;
+    Manifest::of(preset, &jobs)
+        .write(out)
+        .map_err(RunError::Failed)?;
     if !opts.quiet {
         let plural =
             |n: usize, one: &str, many: &str| format!("{n} {}", if n == 1 { one } else { many });

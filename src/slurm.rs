@@ -117,7 +117,7 @@ pub fn write_sweep(o: &SlurmOptions, out: &Path) -> Result<usize, String> {
     for d in [sl.join("scenes"), sl.join("logs"), out.join("runs")] {
         std::fs::create_dir_all(&d).map_err(|e| format!("cannot create {}: {e}", d.display()))?;
     }
-    reproduce::write_plan_file(&o.preset, &jobs, out)?;
+    crate::sweep::Manifest::of(&o.preset, &jobs).write(out)?;
     let out_abs = std::fs::canonicalize(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let mut tasks = String::new();
     for (i, j) in jobs.iter().enumerate() {

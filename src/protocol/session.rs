@@ -54,7 +54,17 @@ impl fmt::Display for SessionError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             SessionError::Input(m) => f.write_str(m),
-            SessionError::Placement(e) => write!(f, "{e:?}"),
+            SessionError::Placement(PlacementError::TooNarrow { needed }) => write!(
+                f,
+                "the box is too narrow to place particles (allowed: wider than {needed})"
+            ),
+            SessionError::Placement(PlacementError::TooHigh { placed, height }) => write!(
+                f,
+                "only {placed} particles found a place below the top of the box (the loose column grew to {height:.1})"
+            ),
+            SessionError::Placement(PlacementError::Interrupted) => {
+                f.write_str("interrupted while placing")
+            }
             SessionError::Step { during, error } => write!(f, "{during}: {error}"),
         }
     }

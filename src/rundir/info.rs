@@ -25,19 +25,6 @@ pub enum State {
     Failed,
 }
 
-impl State {
-    pub fn name(self) -> &'static str {
-        match self {
-            State::Preparing => "preparing",
-            State::Running => "running",
-            State::Done => "done",
-            State::Interrupted => "interrupted",
-            State::WallLimit => "wall-limit",
-            State::Failed => "failed",
-        }
-    }
-}
-
 /// The counts a run keeps for run.json.
 #[derive(Clone, Debug, Default)]
 pub struct Counts {
