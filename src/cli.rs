@@ -762,7 +762,9 @@ fn scene_command(cmd: SceneCommand) -> i32 {
             }
             Err(e) => fail(EXIT_USAGE, e),
         },
-        SceneCommand::Validate { file } => match load_scene_file(&file) {
+        SceneCommand::Validate { file } => match load_scene_file(&file)
+            .and_then(|s| s.check().map_err(|e| format!("{}: {e}", file.display())))
+        {
             Ok(s) => {
                 let schedule = s.schedule();
                 say!(
@@ -784,10 +786,11 @@ fn scene_command(cmd: SceneCommand) -> i32 {
     }
 }
 
+/// A scene file, parsed (its values are checked once, after any overrides).
 fn load_scene_file(path: &PathBuf) -> Result<Scene, String> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| format!("cannot read scene file {}: {e}", path.display()))?;
-    Scene::from_toml(&text).map_err(|e| format!("{}: {e}", path.display()))
+    Scene::parse(&text).map_err(|e| format!("{}: {e}", path.display()))
 }
 
 /// A stop flag set by Ctrl-C / SIGTERM (a second signal exits at once).
@@ -838,7 +841,7 @@ fn run_command(a: RunArgs) -> i32 {
     } else {
         let mut scene = match (&a.preset, &a.scene) {
             (Some(p), None) => match Scene::preset(p) {
-                Ok(s) => s,
+                Ok(s) => s.into_scene(),
                 Err(e) => return fail(EXIT_USAGE, e),
             },
             (None, Some(f)) => match load_scene_file(f) {
@@ -881,9 +884,30 @@ fn run_command(a: RunArgs) -> i32 {
         if let Some(k) = a.checkpoint_every {
             scene.protocol.checkpoint_every = k;
         }
-        if let Err(e) = scene.validate() {
-            return fail(EXIT_USAGE, format!("after the command-line overrides: {e}"));
-        }
+        let source = match (&a.preset, &a.scene) {
+            (Some(p), _) => format!("preset {p}"),
+            (_, f) => f
+                .as_ref()
+                .map_or(String::new(), |f| f.display().to_string()),
+        };
+        let overridden = [
+            a.shape.is_some(),
+            a.seed.is_some(),
+            a.particles.is_some(),
+            a.scalar.is_some(),
+            a.checkpoint_every.is_some(),
+        ]
+        .contains(&true);
+        let scene = match scene.check() {
+            Ok(s) => s,
+            Err(e) if overridden => {
+                return fail(
+                    EXIT_USAGE,
+                    format!("{source}, after the command-line overrides: {e}"),
+                );
+            }
+            Err(e) => return fail(EXIT_USAGE, format!("{source}: {e}")),
+        };
         let Some(out) = &a.out else {
             return fail(
                 EXIT_USAGE,

@@ -4,6 +4,7 @@
 //! what is allowed. Built from a scene file by `scene.rs`; the solver never reads a file.
 
 use crate::num::{Scalar, Vec2};
+use crate::ranges::{Range, range};
 use core::fmt;
 
 /// Friction and restitution of one pair type. Static and dynamic friction are equal (the
@@ -326,163 +327,60 @@ impl<S: Scalar> WorldConfig<S> {
         }
     }
 
-    /// Check every value; the error names the parameter and says what is allowed. The
-    /// solver's knobs here, the rest in `validate_world`.
+    /// Check every value against its range in [`crate::ranges::RANGES`] (the table the scene
+    /// validation reads too); the error names the parameter and says what is allowed.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let z = S::ZERO;
         let s = &self.solver;
-        if s.dt <= z || s.dt > S::ONE {
-            return bad("solver.dt", s.dt, "0 < dt ≤ 1 (the paper uses 0.0353553)");
+        let soft = &s.soft;
+        let count = |v: u32| i64::from(v);
+        for (key, v) in [
+            ("solver.velocity_iterations", count(s.velocity_iterations)),
+            ("solver.position_iterations", count(s.position_iterations)),
+            ("solver.substeps", count(soft.substeps)),
+        ] {
+            let r = range(key);
+            if !r.holds_int(v) {
+                return Err(ConfigError::new(r, v as f64));
+            }
         }
-        if s.velocity_iterations == 0 || s.velocity_iterations > 1000 {
-            return bad(
-                "solver.velocity_iterations",
-                S::from_int(s.velocity_iterations.min(i32::MAX as u32) as i32),
-                "1 to 1000",
-            );
-        }
-        if s.position_iterations > 1000 {
-            return bad(
-                "solver.position_iterations",
-                S::from_int(s.position_iterations.min(i32::MAX as u32) as i32),
-                "0 to 1000",
-            );
-        }
-        for (name, v) in [
+        let pp = &self.materials.particle_particle;
+        let pw = &self.materials.particle_wall;
+        let (c, rest, b) = (&self.container, &self.rest, &self.bounds);
+        for (key, v) in [
+            ("solver.dt", s.dt),
             ("solver.linear_slop", s.linear_slop),
+            ("solver.baumgarte", s.baumgarte),
             ("solver.max_linear_correction", s.max_linear_correction),
             ("solver.restitution_threshold", s.restitution_threshold),
             ("solver.contact_margin", s.contact_margin),
+            ("solver.max_translation", s.max_translation),
+            ("solver.max_rotation", s.max_rotation),
+            ("solver.contact_hertz", soft.contact_hertz),
+            ("solver.damping_ratio", soft.damping_ratio),
+            ("solver.contact_speed", soft.contact_speed),
+            ("solver.push_out_slop", soft.push_out_slop),
+            ("materials.particle_particle.friction", pp.friction),
+            ("materials.particle_particle.restitution", pp.restitution),
+            ("materials.particle_wall.friction", pw.friction),
+            ("materials.particle_wall.restitution", pw.restitution),
+            ("gravity.x", self.gravity.x),
+            ("gravity.y", self.gravity.y),
+            ("box.width", c.width),
+            ("box.height", c.height),
+            ("box.wall_skin", c.wall_skin),
+            ("rest.linear", rest.linear),
+            ("rest.angular", rest.angular),
+            ("rest.duration", rest.duration),
+            ("particles.density", self.density),
+            ("bounds.max_speed", b.max_speed),
+            ("bounds.max_angular_speed", b.max_angular_speed),
         ] {
-            if v < z || v > S::from_int(10) {
-                return bad(name, v, "0 to 10");
+            let r = range(key);
+            if !r.holds_in(v) {
+                return Err(ConfigError::new(r, v.to_f64()));
             }
-        }
-        let soft = &s.soft;
-        if soft.substeps == 0 || soft.substeps > 64 {
-            return bad(
-                "solver.substeps",
-                S::from_int(soft.substeps.min(i32::MAX as u32) as i32),
-                "1 to 64",
-            );
-        }
-        for (name, v, lo, hi) in [
-            ("solver.contact_hertz", soft.contact_hertz, z, 1000),
-            ("solver.damping_ratio", soft.damping_ratio, z, 1000),
-            ("solver.contact_speed", soft.contact_speed, z, 1000),
-        ] {
-            if v < lo || v > S::from_int(hi) {
-                return bad(name, v, "0 to 1000");
-            }
-        }
-        if s.baumgarte < z || s.baumgarte > S::ONE {
-            return bad("solver.baumgarte", s.baumgarte, "0 to 1");
-        }
-        if s.max_translation <= z || s.max_translation > S::from_int(100) {
-            return bad(
-                "solver.max_translation",
-                s.max_translation,
-                "0 < value ≤ 100",
-            );
-        }
-        if s.max_rotation <= z || s.max_rotation > S::PI {
-            return bad("solver.max_rotation", s.max_rotation, "0 < value ≤ π");
-        }
-        self.validate_world()
-    }
-
-    /// Materials, gravity, the box, the rest criterion, density and the state bounds.
-    fn validate_world(&self) -> Result<(), ConfigError> {
-        let z = S::ZERO;
-        for (name, m) in [
-            (
-                "materials.particle_particle",
-                self.materials.particle_particle,
-            ),
-            ("materials.particle_wall", self.materials.particle_wall),
-        ] {
-            if m.friction < z || m.friction > S::from_int(100) {
-                return Err(ConfigError {
-                    name: friction_name(name),
-                    value: m.friction.to_f64(),
-                    allowed: "0 to 100",
-                });
-            }
-            if m.restitution < z || m.restitution > S::ONE {
-                return Err(ConfigError {
-                    name: restitution_name(name),
-                    value: m.restitution.to_f64(),
-                    allowed: "0 to 1",
-                });
-            }
-        }
-        let g = self.gravity;
-        if g.x.abs() > S::from_int(1000) || g.y.abs() > S::from_int(1000) {
-            return bad(
-                "gravity",
-                g.x.abs().max(g.y.abs()),
-                "each component within ±1000",
-            );
-        }
-        let c = &self.container;
-        if c.width <= z || c.width > S::from_int(100_000) {
-            return bad("box.width", c.width, "0 < width ≤ 100000");
-        }
-        if c.height <= z || c.height > S::from_int(100_000) {
-            return bad("box.height", c.height, "0 < height ≤ 100000");
-        }
-        if c.wall_skin < z || c.wall_skin > S::ONE {
-            return bad("box.wall_skin", c.wall_skin, "0 to 1");
-        }
-        let r = &self.rest;
-        for (name, v) in [
-            ("rest.linear", r.linear),
-            ("rest.angular", r.angular),
-            ("rest.duration", r.duration),
-        ] {
-            if v < z || v > S::from_int(1000) {
-                return bad(name, v, "0 to 1000");
-            }
-        }
-        if self.density <= z || self.density > S::from_int(1000) {
-            return bad("density", self.density, "0 < density ≤ 1000");
-        }
-        let b = &self.bounds;
-        if b.max_speed <= z || b.max_speed > S::from_int(1 << 20) {
-            return bad("bounds.max_speed", b.max_speed, "0 < value ≤ 2^20");
-        }
-        if b.max_angular_speed <= z || b.max_angular_speed > S::from_int(1 << 20) {
-            return bad(
-                "bounds.max_angular_speed",
-                b.max_angular_speed,
-                "0 < value ≤ 2^20",
-            );
         }
         Ok(())
-    }
-}
-
-/// The refusal of `name` = `value`, saying what is allowed.
-fn bad<S: Scalar>(name: &'static str, value: S, allowed: &'static str) -> Result<(), ConfigError> {
-    Err(ConfigError {
-        name,
-        value: value.to_f64(),
-        allowed,
-    })
-}
-
-fn friction_name(pair: &'static str) -> &'static str {
-    if pair.ends_with("particle") {
-        "materials.particle_particle.friction"
-    } else {
-        "materials.particle_wall.friction"
-    }
-}
-fn restitution_name(pair: &'static str) -> &'static str {
-    if pair.ends_with("particle") {
-        "materials.particle_particle.restitution"
-    } else {
-        "materials.particle_wall.restitution"
     }
 }
 
@@ -491,7 +389,17 @@ fn restitution_name(pair: &'static str) -> &'static str {
 pub struct ConfigError {
     pub name: &'static str,
     pub value: f64,
-    pub allowed: &'static str,
+    pub allowed: String,
+}
+
+impl ConfigError {
+    fn new(r: &Range, value: f64) -> ConfigError {
+        ConfigError {
+            name: r.key,
+            value,
+            allowed: r.allowed(),
+        }
+    }
 }
 
 impl fmt::Display for ConfigError {

@@ -30,7 +30,7 @@ use crate::num::{Fx, Scalar, ScalarKind};
 use crate::protocol::schedule::Schedule;
 use crate::protocol::session::TapEnd;
 use crate::rundir::RunError;
-use crate::scene::{SOLVER_KINDS, Scene};
+use crate::scene::{SOLVER_KINDS, Scene, ValidScene};
 use crate::sweep::Job;
 use std::fmt::Write as _;
 use std::sync::Mutex;
@@ -100,7 +100,7 @@ impl RunCost {
 }
 
 /// The Γ values sampled from a schedule: `points` evenly spaced positions along its taps.
-pub fn sample_gammas(scene: &Scene, points: usize) -> Vec<Fx> {
+pub fn sample_gammas(scene: &ValidScene, points: usize) -> Vec<Fx> {
     let s = scene.schedule();
     let total = s.total_taps().max(1);
     (0..points)
@@ -117,10 +117,10 @@ fn measure<S: Scalar>(
     points: usize,
     taps: usize,
 ) -> Result<RunCost, RunError> {
-    let mut scene = job.scene.clone();
+    let mut scene = job.scene.clone().into_scene();
     solver.apply(&mut scene);
-    scene
-        .validate()
+    let scene = scene
+        .check()
         .map_err(|e| RunError::Input(format!("run {}: {e}", job.name)))?;
     let failed = |e: &dyn std::fmt::Display| {
         RunError::Failed(format!("run {} ({}): {e}", job.name, solver.name))
@@ -277,9 +277,10 @@ mod tests {
 
     #[test]
     fn sampled_gammas_follow_the_schedule() {
-        let mut s = Scene::preset("quick").unwrap();
+        let mut s = Scene::preset("quick").unwrap().into_scene();
         s.protocol.ramp = None;
         s.protocol.levels = Some(vec![8.0, 4.0, 2.0, 1.0]);
+        let s = s.check().unwrap();
         let g: Vec<f64> = sample_gammas(&s, 4).iter().map(|g| g.to_f64()).collect();
         assert_eq!(g, vec![8.0, 4.0, 2.0, 1.0]);
         let g: Vec<f64> = sample_gammas(&s, 2).iter().map(|g| g.to_f64()).collect();

@@ -13,7 +13,7 @@
 
 use crate::num::ScalarKind;
 use crate::run::{self, RunEnd, RunOptions};
-use crate::scene::Scene;
+use crate::scene::{Scene, ValidScene};
 use core::fmt;
 use std::path::{Path, PathBuf};
 
@@ -37,7 +37,7 @@ pub struct GoldenFile {
 
 /// The fingerprint a golden file records: what must match for its hashes to be comparable.
 /// (Not the crate version: a release that changes no number keeps its goldens.)
-pub fn fingerprint(scene: &Scene) -> String {
+pub fn fingerprint(scene: &ValidScene) -> String {
     let q = match scene.scalar_kind() {
         ScalarKind::Fixed => "Q32.32",
         ScalarKind::F64 => "f64 (same platform only)",
@@ -93,7 +93,7 @@ impl GoldenFile {
 
 /// Replay a scene through `polytap run`'s engine path in `work`, with a checkpoint/resume
 /// boundary at the middle tap, and return its taps.
-pub fn replay(scene: &Scene, work: &Path) -> Result<Vec<GoldenTap>, String> {
+pub fn replay(scene: &ValidScene, work: &Path) -> Result<Vec<GoldenTap>, String> {
     let total = scene.schedule().total_taps();
     let opts = RunOptions {
         force: true,

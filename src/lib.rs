@@ -31,6 +31,7 @@ pub mod num;
 #[cfg(feature = "app")]
 pub mod progress;
 pub mod protocol;
+pub mod ranges;
 #[cfg(feature = "app")]
 pub mod report;
 #[cfg(feature = "app")]

@@ -108,8 +108,18 @@ pub fn plan(
     particles: Option<i64>,
     out: &Path,
 ) -> Result<Vec<Job>, String> {
-    let base = Scene::preset(preset).map_err(|e| e.to_string())?;
+    let base = Scene::preset(preset)
+        .map_err(|e| e.to_string())?
+        .into_scene();
     let sweep = sweep_plan(preset)?;
+    // Each run's scene is checked once, after --particles (which names itself in the error).
+    let check = |mut s: Scene, run: String| match particles {
+        Some(n) => {
+            s.particles.count = n;
+            s.check().map_err(|e| format!("--particles {n}: {e}"))
+        }
+        None => s.check().map_err(|e| format!("{run}: {e}")),
+    };
     let mut jobs = Vec::new();
     for (i, spec) in shapes.iter().enumerate() {
         let mut s = base.clone();
@@ -123,13 +133,11 @@ pub fn plan(
                 r.back = false;
             }
         }
-        s.validate()
-            .map_err(|e| format!("run {}: {e}", slug(spec)))?;
         let name = slug(spec);
         jobs.push(Job {
             dir: out.join("runs").join(&name),
+            scene: check(s, format!("run {name}"))?,
             name,
-            scene: s,
             role: Role::Coarse,
         });
     }
@@ -142,22 +150,13 @@ pub fn plan(
         s.protocol.levels = None;
         s.protocol.taps_per_level = fine.taps_per_level;
         s.protocol.average_last = fine.average_last;
-        s.validate().map_err(|e| format!("fine run {r}: {e}"))?;
         let name = format!("{}-fine-{r}", slug(&fine.shape));
         jobs.push(Job {
             dir: out.join("runs").join(&name),
+            scene: check(s, format!("fine run {r}"))?,
             name,
-            scene: s,
             role: Role::Fine(r),
         });
-    }
-    if let Some(n) = particles {
-        for j in &mut jobs {
-            j.scene.particles.count = n;
-            j.scene
-                .validate()
-                .map_err(|e| format!("--particles {n}: {e}"))?;
-        }
     }
     Ok(jobs)
 }

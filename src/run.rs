@@ -13,7 +13,7 @@ use crate::rundir::info::{self, Counts, State};
 use crate::rundir::levels::Levels;
 use crate::rundir::taps::{self, TapRow};
 use crate::rundir::{self, CHECKPOINT_FILE, RunError, RunLock};
-use crate::scene::Scene;
+use crate::scene::ValidScene;
 use crate::state::checkpoint::CheckpointData;
 use std::path::Path;
 use std::sync::Arc;
@@ -59,10 +59,7 @@ impl From<SessionError> for RunError {
 
 /// Start a new run of `scene` in `dir`. The particles are placed before anything is written,
 /// so a scene whose box cannot hold them leaves no file behind.
-pub fn start(scene: &Scene, dir: &Path, opts: &RunOptions) -> Result<RunEnd, RunError> {
-    scene
-        .validate()
-        .map_err(|e| RunError::Input(e.to_string()))?;
+pub fn start(scene: &ValidScene, dir: &Path, opts: &RunOptions) -> Result<RunEnd, RunError> {
     // The directory's refusals first (read-only), so they do not wait for the placement;
     // `rundir::create` checks again under the lock.
     rundir::check_new(dir, opts.force)?;
@@ -80,7 +77,7 @@ pub fn resume(dir: &Path, opts: &RunOptions) -> Result<RunEnd, RunError> {
 }
 
 fn dispatch(
-    scene: &Scene,
+    scene: &ValidScene,
     dir: &Path,
     ckpt: Option<CheckpointData>,
     opts: &RunOptions,
@@ -97,7 +94,7 @@ fn dispatch(
 /// reason, while the lock is held), so the directory never claims to be running after an
 /// error.
 fn drive<S: Scalar>(
-    scene: &Scene,
+    scene: &ValidScene,
     dir: &Path,
     ckpt: Option<CheckpointData>,
     opts: &RunOptions,
@@ -161,7 +158,7 @@ fn drive<S: Scalar>(
 
 /// What a run writes while its session goes on, and the counts for run.json.
 struct Writer<'a> {
-    scene: &'a Scene,
+    scene: &'a ValidScene,
     dir: &'a Path,
     opts: &'a RunOptions,
     fp: String,

@@ -20,6 +20,7 @@ use crate::num::{Fx, Scalar, ScalarKind, Vec2};
 use crate::protocol::deposition::{ColumnStart, PlacementError, column_start};
 use crate::protocol::schedule::{Level, Schedule};
 use crate::protocol::session::{Plan, Session, SessionError};
+use crate::ranges::range;
 use crate::shape::{MAX_POLYGON_SIDES, MIN_POLYGON_SIDES, Shape, ShapeError, ShapeKind};
 use core::fmt;
 use serde::{Deserialize, Serialize};
@@ -393,58 +394,40 @@ impl fmt::Display for SceneError {
 
 impl std::error::Error for SceneError {}
 
+/// A scene whose every value has passed [`Scene::check`]: the only kind that places
+/// particles, builds a world or starts a run. Read its keys through `Deref`; to change one,
+/// take the [`Scene`] back out ([`ValidScene::into_scene`]) and check it again.
+///
+/// The engine's values (`WorldConfig<S>`, `Shape<S>`, the Q32.32 schedule) are formed from
+/// its decimals here, on demand, for the scalar the caller names: a pure function of the
+/// checked decimals (`Scalar::from_f64`, the nearest representable value), so forming them
+/// twice gives the same bits and storing both scalars' copies would only duplicate them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ValidScene(Scene);
+
+impl core::ops::Deref for ValidScene {
+    type Target = Scene;
+    fn deref(&self) -> &Scene {
+        &self.0
+    }
+}
+
 impl Scene {
-    /// Parse and validate a scene from TOML text.
-    pub fn from_toml(text: &str) -> Result<Scene, SceneError> {
-        let scene: Scene = toml::from_str(text).map_err(|e| SceneError {
+    /// Parse a scene from TOML text without checking its values (unknown and missing keys
+    /// are refused here; values by [`Scene::check`]).
+    pub fn parse(text: &str) -> Result<Scene, SceneError> {
+        toml::from_str(text).map_err(|e| SceneError {
             message: one_line(&e.to_string()),
-        })?;
-        scene.validate()?;
-        Ok(scene)
-    }
-
-    /// The protocol session of this scene: its particles placed (seeded), on its schedule.
-    pub fn session<S: Scalar>(&self) -> Result<Session<S>, SessionError> {
-        self.session_until(None)?
-            .ok_or_else(|| SessionError::Input("interrupted while placing".into()))
-    }
-
-    /// [`Scene::session`], polling `stop` while placing; `None` if it was set. A box that
-    /// cannot hold the particles is an input error naming the key to change.
-    pub fn session_until<S: Scalar>(
-        &self,
-        stop: Option<&core::sync::atomic::AtomicBool>,
-    ) -> Result<Option<Session<S>>, SessionError> {
-        let plan = Plan {
-            config: self.world_config::<S>(),
-            shape: self
-                .shape::<S>()
-                .map_err(|e| SessionError::Input(e.to_string()))?,
-            count: self.particles.count.max(0) as usize,
-            seed: self.preparation.seed,
-            schedule: self.schedule(),
-            settle_cap: self.preparation.settle_step_cap.max(0) as u64,
-            step_cap: self.protocol.step_cap.max(0) as u64,
-        };
-        Session::place(plan, stop).map_err(|e| match e {
-            SessionError::Placement(PlacementError::TooNarrow { needed }) => {
-                SessionError::Input(format!(
-                    "box.width: {} is too narrow to place particles (allowed: more than {needed})",
-                    self.container.width
-                ))
-            }
-            SessionError::Placement(PlacementError::TooHigh { placed, height }) => {
-                SessionError::Input(format!(
-                    "box.height: only {placed} of {} particles found a place below {} (the loose column grew to {height:.1}); allowed: a taller or wider box, or fewer particles",
-                    self.particles.count, self.container.height
-                ))
-            }
-            e => e,
         })
     }
 
-    /// A built-in preset by name.
-    pub fn preset(name: &str) -> Result<Scene, SceneError> {
+    /// Parse and check a scene from TOML text.
+    pub fn from_toml(text: &str) -> Result<ValidScene, SceneError> {
+        Scene::parse(text)?.check()
+    }
+
+    /// A built-in preset by name, checked.
+    pub fn preset(name: &str) -> Result<ValidScene, SceneError> {
         let text = preset_text(name)?;
         Scene::from_toml(text).map_err(|e| SceneError {
             message: format!("built-in preset {name}: {e}"),
@@ -464,36 +447,187 @@ impl Scene {
         self.particles.shape.kind()
     }
 
+    /// Check every value (the ranges of [`crate::ranges::RANGES`], then the rules that relate
+    /// two values); the error names the key and says what is allowed.
+    pub fn check(self) -> Result<ValidScene, SceneError> {
+        self.validate()?;
+        Ok(ValidScene(self))
+    }
+}
+
+impl ValidScene {
+    /// The scene, to edit (and check again).
+    pub fn into_scene(self) -> Scene {
+        self.0
+    }
+
+    /// The protocol session of this scene: its particles placed (seeded), on its schedule.
+    pub fn session<S: Scalar>(&self) -> Result<Session<S>, SessionError> {
+        self.session_until(None)?
+            .ok_or_else(|| SessionError::Input("interrupted while placing".into()))
+    }
+
+    /// [`ValidScene::session`], polling `stop` while placing; `None` if it was set. A box that
+    /// cannot hold the particles is an input error naming the key to change.
+    pub fn session_until<S: Scalar>(
+        &self,
+        stop: Option<&core::sync::atomic::AtomicBool>,
+    ) -> Result<Option<Session<S>>, SessionError> {
+        let plan = Plan {
+            config: self.world_config::<S>(),
+            shape: self.shape::<S>(),
+            count: self.particles.count as usize,
+            seed: self.preparation.seed,
+            schedule: self.schedule(),
+            settle_cap: self.preparation.settle_step_cap as u64,
+            step_cap: self.protocol.step_cap as u64,
+        };
+        Session::place(plan, stop).map_err(|e| match e {
+            SessionError::Placement(PlacementError::TooNarrow { needed }) => {
+                SessionError::Input(format!(
+                    "box.width: {} is too narrow to place particles (allowed: more than {needed})",
+                    self.container.width
+                ))
+            }
+            SessionError::Placement(PlacementError::TooHigh { placed, height }) => {
+                SessionError::Input(format!(
+                    "box.height: only {placed} of {} particles found a place below {} (the loose column grew to {height:.1}); allowed: a taller or wider box, or fewer particles",
+                    self.particles.count, self.container.height
+                ))
+            }
+            e => e,
+        })
+    }
+
+    /// The particle shape in scalar `S` (the check formed it once already, so it exists).
+    pub fn shape<S: Scalar>(&self) -> Shape<S> {
+        self.0
+            .shape_unchecked::<S>()
+            .expect("a checked scene's shape exists")
+    }
+
+    /// The expanded Γ schedule.
+    pub fn schedule(&self) -> Schedule {
+        self.0.schedule_unchecked()
+    }
+
+    /// The world configuration in scalar `S`, with state bounds for the schedule's largest Γ.
+    pub fn world_config<S: Scalar>(&self) -> WorldConfig<S> {
+        self.0.world_config_unchecked::<S>()
+    }
+}
+
+impl Scene {
     /// Check every value; the error names the key and says what is allowed.
-    pub fn validate(&self) -> Result<(), SceneError> {
-        self.validate_particles_and_box()?;
-        self.validate_gravity_and_materials()?;
-        self.validate_solver()?;
-        self.validate_soft_step()?;
-        self.validate_protocol()?;
+    fn validate(&self) -> Result<(), SceneError> {
+        self.validate_ranges()?;
+        self.validate_relations()?;
         // The engine-level checks too, so nothing reaches the world unvalidated.
-        self.world_config::<Fx>()
+        self.world_config_unchecked::<Fx>()
             .validate()
             .map_err(|e| SceneError {
                 message: e.to_string(),
             })?;
-        self.shape::<Fx>()
+        self.shape_unchecked::<Fx>()
             .map_err(|e| SceneError::key("particles", e, "see the message"))?;
-        self.validate_ranges()
+        self.validate_derived()
     }
 
-    /// particles.* and box.*: the shape, the sizes, and a box wider than one particle.
-    fn validate_particles_and_box(&self) -> Result<(), SceneError> {
-        let p = &self.particles;
-        if p.count < 1 || p.count > 100_000 {
-            return Err(SceneError::key("particles.count", p.count, "1 to 100000"));
+    /// Every key against its range in [`crate::ranges::RANGES`] (the table `config.rs` checks the engine's
+    /// values against too), in the table's order.
+    fn validate_ranges(&self) -> Result<(), SceneError> {
+        let (p, b, s, pr) = (
+            &self.particles,
+            &self.container,
+            &self.solver,
+            &self.protocol,
+        );
+        let (pp, pw) = (
+            &self.materials.particle_particle,
+            &self.materials.particle_wall,
+        );
+        for (key, v) in [
+            ("particles.count", p.count),
+            ("solver.velocity_iterations", s.velocity_iterations),
+            ("solver.position_iterations", s.position_iterations),
+            (
+                "preparation.settle_step_cap",
+                self.preparation.settle_step_cap,
+            ),
+            ("protocol.taps_per_level", pr.taps_per_level),
+            ("protocol.average_last", pr.average_last),
+            ("protocol.step_cap", pr.step_cap),
+            ("protocol.checkpoint_every", pr.checkpoint_every),
+        ]
+        .into_iter()
+        .chain(s.substeps.map(|k| ("solver.substeps", k)))
+        {
+            if !range(key).holds_int(v) {
+                return Err(SceneError::key(key, v, &range(key).allowed()));
+            }
         }
-        finite_in("particles.radius", p.radius, 1.0 / 1024.0, 1024.0)?;
-        finite_in("particles.skin", p.skin, 0.0, p.radius / 4.0)?;
-        finite_in("particles.density", p.density, 1e-6, 1000.0)?;
-        let b = &self.container;
-        finite_in("box.height", b.height, 1e-3, 100_000.0)?;
-        finite_in("box.wall_skin", b.wall_skin, 0.0, 1.0)?;
+        let soft = [
+            ("solver.contact_hertz", s.contact_hertz),
+            ("solver.damping_ratio", s.damping_ratio),
+            ("solver.contact_speed", s.contact_speed),
+            ("solver.push_out_slop", s.push_out_slop),
+        ];
+        let ramp = pr.ramp.as_ref();
+        for (key, v) in [
+            ("particles.radius", p.radius),
+            ("particles.skin", p.skin),
+            ("particles.density", p.density),
+            ("box.width", b.width),
+            ("box.height", b.height),
+            ("box.wall_skin", b.wall_skin),
+            ("gravity.x", self.gravity.x),
+            ("gravity.y", self.gravity.y),
+            ("materials.particle_particle.friction", pp.friction),
+            ("materials.particle_particle.restitution", pp.restitution),
+            ("materials.particle_wall.friction", pw.friction),
+            ("materials.particle_wall.restitution", pw.restitution),
+            ("solver.dt", s.dt),
+            ("solver.linear_slop", s.linear_slop),
+            ("solver.baumgarte", s.baumgarte),
+            ("solver.max_linear_correction", s.max_linear_correction),
+            ("solver.restitution_threshold", s.restitution_threshold),
+            ("solver.contact_margin", s.contact_margin),
+            ("solver.max_translation", s.max_translation),
+            ("solver.max_rotation", s.max_rotation),
+            ("rest.linear", self.rest.linear),
+            ("rest.angular", self.rest.angular),
+            ("rest.duration", self.rest.duration),
+        ]
+        .into_iter()
+        .chain(soft.into_iter().filter_map(|(k, v)| v.map(|v| (k, v))))
+        .chain(ramp.map(|r| ("protocol.ramp.from", r.from)))
+        .chain(ramp.map(|r| ("protocol.ramp.to", r.to)))
+        .chain(ramp.map(|r| ("protocol.ramp.step", r.step)))
+        {
+            // particles.skin is a relation (≤ radius/4), checked with the others.
+            if key != "particles.skin" && !range(key).holds(v) {
+                return Err(SceneError::key(key, num(v), &range(key).allowed()));
+            }
+        }
+        let levels = range("protocol.levels");
+        for (i, &g) in pr.levels.iter().flatten().enumerate() {
+            if !levels.holds(g) {
+                return Err(SceneError::key(
+                    &format!("protocol.levels[{i}]"),
+                    num(g),
+                    &levels.allowed(),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The rules that relate two values: a skin within a quarter of the radius, a box wider
+    /// than one particle, gravity pointing down, margins within the radius, soft-step knobs
+    /// only under the soft step, averaging within a level, one schedule that descends.
+    fn validate_relations(&self) -> Result<(), SceneError> {
+        let (p, b, s) = (&self.particles, &self.container, &self.solver);
+        finite_in("particles.skin", p.skin, 0.0, p.radius / 4.0, "radius/4")?;
         let diameter = 2.0
             * (p.radius
                 + if self.shape_kind() == ShapeKind::Disk {
@@ -502,7 +636,7 @@ impl Scene {
                     p.skin
                 }
                 + b.wall_skin);
-        if !(b.width.is_finite() && b.width > diameter && b.width <= 100_000.0) {
+        if b.width <= diameter {
             return Err(SceneError::key(
                 "box.width",
                 format!(
@@ -513,13 +647,6 @@ impl Scene {
                 "wider than one particle (2·(radius + skin + wall_skin)), at most 100000",
             ));
         }
-        Ok(())
-    }
-
-    /// gravity.* (pointing down) and materials.*.
-    fn validate_gravity_and_materials(&self) -> Result<(), SceneError> {
-        finite_in("gravity.x", self.gravity.x, -1000.0, 1000.0)?;
-        finite_in("gravity.y", self.gravity.y, -1000.0, 1000.0)?;
         // The pile rests on the floor and a tap lifts the box against gravity: gravity must
         // point down (a sideways component is allowed), or no pile ever comes to rest.
         if self.gravity.y > -1e-3 {
@@ -529,79 +656,32 @@ impl Scene {
                 "-1000 ≤ y ≤ -0.001 (gravity must point down, towards the floor)",
             ));
         }
-        for (pair, m) in [
-            ("particle_particle", &self.materials.particle_particle),
-            ("particle_wall", &self.materials.particle_wall),
-        ] {
+        // A margin or slop wider than a particle would let contacts form between particles
+        // that are far apart (and Box2D's scale is the particle).
+        finite_in(
+            "solver.contact_margin",
+            s.contact_margin,
+            0.0,
+            p.radius,
+            "particles.radius",
+        )?;
+        if let Some(slop) = s.push_out_slop {
             finite_in(
-                &format!("materials.{pair}.friction"),
-                m.friction,
+                "solver.push_out_slop",
+                slop,
                 0.0,
-                100.0,
-            )?;
-            finite_in(
-                &format!("materials.{pair}.restitution"),
-                m.restitution,
-                0.0,
-                1.0,
+                p.radius,
+                "particles.radius",
             )?;
         }
-        Ok(())
-    }
-
-    /// The time step and Box2D 2.x's knobs (solver.*, except the soft step's).
-    fn validate_solver(&self) -> Result<(), SceneError> {
-        let p = &self.particles;
-        let s = &self.solver;
-        if !(s.dt.is_finite() && s.dt > 0.0 && s.dt <= 1.0) {
-            return Err(SceneError::key(
-                "solver.dt",
-                num(s.dt),
-                "0 < dt ≤ 1 (the paper uses 0.0353553)",
-            ));
-        }
+        self.validate_soft_step()?;
         self.validate_step()?;
-        int_in("solver.velocity_iterations", s.velocity_iterations, 1, 1000)?;
-        int_in("solver.position_iterations", s.position_iterations, 0, 1000)?;
-        finite_in("solver.linear_slop", s.linear_slop, 0.0, 10.0)?;
-        finite_in("solver.baumgarte", s.baumgarte, 0.0, 1.0)?;
-        finite_in(
-            "solver.max_linear_correction",
-            s.max_linear_correction,
-            0.0,
-            10.0,
-        )?;
-        finite_in(
-            "solver.restitution_threshold",
-            s.restitution_threshold,
-            0.0,
-            10.0,
-        )?;
-        finite_in("solver.contact_margin", s.contact_margin, 0.0, p.radius)?;
-        if !(s.max_translation.is_finite() && s.max_translation > 0.0 && s.max_translation <= 100.0)
-        {
-            return Err(SceneError::key(
-                "solver.max_translation",
-                num(s.max_translation),
-                "0 < value ≤ 100",
-            ));
-        }
-        if !(s.max_rotation.is_finite()
-            && s.max_rotation > 0.0
-            && s.max_rotation <= core::f64::consts::PI)
-        {
-            return Err(SceneError::key(
-                "solver.max_rotation",
-                num(s.max_rotation),
-                "0 < value ≤ π",
-            ));
-        }
-        Ok(())
+        self.validate_schedule()
     }
 
-    /// solver.kind and the soft step's knobs (refused under "box2d_2x").
+    /// The soft step's knobs are refused under "box2d_2x" (they would be silently ignored).
     fn validate_soft_step(&self) -> Result<(), SceneError> {
-        let (p, s) = (&self.particles, &self.solver);
+        let s = &self.solver;
         if s.solver_kind() == SolverKind::Box2d2x {
             for (key, given) in [
                 ("solver.substeps", s.substeps.is_some()),
@@ -619,83 +699,33 @@ impl Scene {
                 }
             }
         }
-        if let Some(k) = s.substeps {
-            int_in("solver.substeps", k, 1, 64)?;
-        }
-        if let Some(f) = s.contact_hertz {
-            finite_in("solver.contact_hertz", f, 0.0, 1000.0)?;
-        }
-        if let Some(z) = s.damping_ratio {
-            finite_in("solver.damping_ratio", z, 0.0, 1000.0)?;
-        }
-        if let Some(v) = s.contact_speed {
-            if !(v.is_finite() && v > 0.0 && v <= 1000.0) {
-                return Err(SceneError::key(
-                    "solver.contact_speed",
-                    num(v),
-                    "0 < value ≤ 1000",
-                ));
-            }
-        }
-        if let Some(slop) = s.push_out_slop {
-            finite_in("solver.push_out_slop", slop, 0.0, p.radius)?;
-        }
         Ok(())
     }
 
-    /// rest.*, preparation.* and protocol.* (the schedule).
-    fn validate_protocol(&self) -> Result<(), SceneError> {
-        finite_in("rest.linear", self.rest.linear, 0.0, 1000.0)?;
-        finite_in("rest.angular", self.rest.angular, 0.0, 1000.0)?;
-        finite_in("rest.duration", self.rest.duration, 0.0, 1000.0)?;
-        int_in(
-            "preparation.settle_step_cap",
-            self.preparation.settle_step_cap,
-            1,
-            100_000_000,
-        )?;
+    /// Averaging within a level, exactly one schedule, a ramp that descends in ≤ 10⁶ levels.
+    fn validate_schedule(&self) -> Result<(), SceneError> {
         let pr = &self.protocol;
-        int_in("protocol.taps_per_level", pr.taps_per_level, 1, 100_000_000)?;
-        int_in(
-            "protocol.average_last",
-            pr.average_last,
-            1,
-            pr.taps_per_level,
-        )?;
-        int_in("protocol.step_cap", pr.step_cap, 1, 100_000_000)?;
-        int_in(
-            "protocol.checkpoint_every",
-            pr.checkpoint_every,
-            1,
-            100_000_000,
-        )?;
+        if pr.average_last > pr.taps_per_level {
+            return Err(SceneError::key(
+                "protocol.average_last",
+                pr.average_last,
+                &format!("1 to protocol.taps_per_level = {}", pr.taps_per_level),
+            ));
+        }
+        let one = "exactly one of `ramp = { from, to, step, back }` or `levels = [Γ, ...]`";
         match (&pr.ramp, &pr.levels) {
-            (Some(_), Some(_)) => {
-                return Err(SceneError::key(
-                    "protocol",
-                    "both `ramp` and `levels` are given",
-                    "exactly one of `ramp = { from, to, step, back }` or `levels = [Γ, ...]`",
-                ));
-            }
-            (None, None) => {
-                return Err(SceneError::key(
-                    "protocol",
-                    "no schedule (a schedule with no taps)",
-                    "exactly one of `ramp = { from, to, step, back }` or `levels = [Γ, ...]`",
-                ));
-            }
+            (Some(_), Some(_)) => Err(SceneError::key(
+                "protocol",
+                "both `ramp` and `levels` are given",
+                one,
+            )),
+            (None, None) => Err(SceneError::key(
+                "protocol",
+                "no schedule (a schedule with no taps)",
+                one,
+            )),
             (Some(r), None) => {
-                finite_in("protocol.ramp.from", r.from, 0.0, 1000.0)?;
-                finite_in("protocol.ramp.to", r.to, 0.0, r.from)?;
-                // Below 10⁻⁶ a step is not resolved by the schedule's Q32.32 Γ values (2⁻³² ≈
-                // 2.3 × 10⁻¹⁰ would round to 0 and the ramp would never advance).
-                if !(r.step.is_finite() && (1e-6..=1000.0).contains(&r.step)) {
-                    return Err(SceneError::key(
-                        "protocol.ramp.step",
-                        num(r.step),
-                        "10⁻⁶ ≤ step ≤ 1000",
-                    ));
-                }
+                finite_in("protocol.ramp.to", r.to, 0.0, r.from, "protocol.ramp.from")?;
                 if (r.from - r.to) / r.step > 1_000_000.0 {
                     return Err(SceneError::key(
                         "protocol.ramp.step",
@@ -703,21 +733,15 @@ impl Scene {
                         "at most 10⁶ levels",
                     ));
                 }
+                Ok(())
             }
-            (None, Some(l)) => {
-                if l.is_empty() {
-                    return Err(SceneError::key(
-                        "protocol.levels",
-                        "the list is empty (a schedule with no taps)",
-                        "at least one Γ value",
-                    ));
-                }
-                for (i, &g) in l.iter().enumerate() {
-                    finite_in(&format!("protocol.levels[{i}]"), g, 0.0, 1000.0)?;
-                }
-            }
+            (None, Some(l)) if l.is_empty() => Err(SceneError::key(
+                "protocol.levels",
+                "the list is empty (a schedule with no taps)",
+                "at least one Γ value",
+            )),
+            (None, Some(_)) => Ok(()),
         }
-        Ok(())
     }
 
     /// The checks derived from what the engine forms from the scene, so that a scene that
@@ -732,12 +756,12 @@ impl Scene {
     /// - **Placement** (`protocol/deposition.rs`): centres are drawn `e` = bounding radius +
     ///   wall skin + radius/100 from the walls, so the box must be wider than 2e; the region
     ///   starts `H = N·πe²/(0.3·(W − 2e))` high, and must start below the box's top.
-    fn validate_ranges(&self) -> Result<(), SceneError> {
+    fn validate_derived(&self) -> Result<(), SceneError> {
         const LO: f64 = 1.0 / 65536.0;
         const HI: f64 = 65536.0;
         let p = &self.particles;
         let shape = self
-            .shape::<f64>()
+            .shape_unchecked::<f64>()
             .map_err(|e| SceneError::key("particles", e, "see the message"))?;
         let (m, i) = (shape.mass(p.density), shape.inertia(p.density));
         for (what, v) in [("mass", m), ("moment of inertia", i)] {
@@ -757,7 +781,7 @@ impl Scene {
             }
         }
         let b = &self.container;
-        let spec = self.world_config::<f64>().container;
+        let spec = self.world_config_unchecked::<f64>().container;
         let ColumnStart {
             e,
             area: column_area,
@@ -805,7 +829,7 @@ impl Scene {
         Ok(())
     }
 
-    /// The time-step bounds of [`Scene::validate_ranges`], checked with `solver.dt` (before
+    /// The time-step bounds of [`Scene::validate_derived`], checked with `solver.dt` (before
     /// the engine's own check, which sees dt already rounded to Q32.32).
     fn validate_step(&self) -> Result<(), SceneError> {
         let s = &self.solver;
@@ -836,8 +860,8 @@ impl Scene {
         Ok(())
     }
 
-    /// The particle shape in scalar `S`.
-    pub fn shape<S: Scalar>(&self) -> Result<Shape<S>, ShapeError> {
+    /// The particle shape in scalar `S`, formed from unchecked decimals.
+    fn shape_unchecked<S: Scalar>(&self) -> Result<Shape<S>, ShapeError> {
         let p = &self.particles;
         Shape::from_kind(
             self.shape_kind(),
@@ -846,8 +870,8 @@ impl Scene {
         )
     }
 
-    /// The expanded Γ schedule.
-    pub fn schedule(&self) -> Schedule {
+    /// The expanded Γ schedule of unchecked decimals.
+    fn schedule_unchecked(&self) -> Schedule {
         let pr = &self.protocol;
         let levels: Vec<Level> = match (&pr.ramp, &pr.levels) {
             (Some(r), _) => Schedule::ramp(
@@ -868,8 +892,8 @@ impl Scene {
         }
     }
 
-    /// The world configuration in scalar `S`, with state bounds for the schedule's largest Γ.
-    pub fn world_config<S: Scalar>(&self) -> WorldConfig<S> {
+    /// The world configuration of unchecked decimals (the check's last step validates it).
+    fn world_config_unchecked<S: Scalar>(&self) -> WorldConfig<S> {
         let f = S::from_f64;
         let gravity = Vec2::new(f(self.gravity.x), f(self.gravity.y));
         let container = BoxSpec {
@@ -899,7 +923,9 @@ impl Scene {
             soft: {
                 let d = SoftStepParams::<S>::defaults();
                 SoftStepParams {
-                    substeps: s.substeps.map_or(d.substeps, |k| k.clamp(1, 64) as u32),
+                    substeps: s
+                        .substeps
+                        .map_or(d.substeps, |k| k.clamp(0, u32::MAX as i64) as u32),
                     contact_hertz: s.contact_hertz.map_or(d.contact_hertz, f),
                     damping_ratio: s.damping_ratio.map_or(d.damping_ratio, f),
                     contact_speed: s.contact_speed.map_or(d.contact_speed, f),
@@ -908,7 +934,7 @@ impl Scene {
             },
         };
         let radius = f(self.particles.radius);
-        let max_gamma = S::from_f64(self.schedule().max_gamma().to_f64());
+        let max_gamma = S::from_f64(self.schedule_unchecked().max_gamma().to_f64());
         WorldConfig {
             gravity,
             materials: Materials {
@@ -929,14 +955,15 @@ impl Scene {
     }
 }
 
-fn finite_in(key: &str, v: f64, lo: f64, hi: f64) -> Result<(), SceneError> {
+/// A relation: `lo ≤ v ≤ hi`, where `hi` is another key's value (`hi_is` names it).
+fn finite_in(key: &str, v: f64, lo: f64, hi: f64, hi_is: &str) -> Result<(), SceneError> {
     if v.is_finite() && v >= lo && v <= hi {
         Ok(())
     } else {
         Err(SceneError::key(
             key,
             num(v),
-            &format!("{} to {}", num(lo), num(hi)),
+            &format!("{} to {hi_is} = {}", num(lo), num(hi)),
         ))
     }
 }
@@ -958,14 +985,6 @@ fn clip(s: &str) -> String {
     } else {
         let head: String = s.chars().take(40).collect();
         format!("{head:?}… ({} characters)", s.chars().count())
-    }
-}
-
-fn int_in(key: &str, v: i64, lo: i64, hi: i64) -> Result<(), SceneError> {
-    if v >= lo && v <= hi {
-        Ok(())
-    } else {
-        Err(SceneError::key(key, v, &format!("{lo} to {hi}")))
     }
 }
 
@@ -1023,5 +1042,86 @@ mod tests {
         let s = Scene::from_toml(&text).unwrap();
         s.validate().unwrap();
         assert_eq!(s.shape_kind(), ShapeKind::Disk);
+    }
+
+    /// The one rule set: every key of `ranges::RANGES` a scene holds is refused just outside
+    /// its interval, on either side, with the table's "allowed" text; and where the engine's
+    /// `WorldConfig` holds the value too, the engine's own check refuses the same value under
+    /// the same key (so the two paths cannot drift apart again, as `contact_margin` once did).
+    #[test]
+    fn scene_and_engine_refuse_each_range_alike() {
+        let paper = Scene::preset("paper").unwrap().into_scene();
+        let base: toml::Table = toml::from_str(&paper.to_toml()).unwrap();
+        let mut tried = 0;
+        for r in crate::ranges::RANGES {
+            if r.key.starts_with("bounds.") {
+                continue; // derived from other keys, never in a file
+            }
+            let step = if r.integer { 1.0 } else { r.hi.abs().max(1.0) };
+            let below = if r.lo_open {
+                r.lo
+            } else if r.integer || r.lo <= 0.0 {
+                r.lo - step
+            } else {
+                r.lo / 2.0
+            };
+            for v in [below, r.hi + step] {
+                let mut t = base.clone();
+                let path: Vec<&str> = r.key.split('.').collect();
+                if path[0] == "solver" && r.key != "solver.dt" {
+                    let solver = t["solver"].as_table_mut().unwrap();
+                    if [
+                        "substeps",
+                        "contact_hertz",
+                        "damping_ratio",
+                        "contact_speed",
+                        "push_out_slop",
+                    ]
+                    .contains(&path[1])
+                    {
+                        solver.insert("kind".into(), "soft_step".into());
+                        solver.insert("contact_margin".into(), 0.02.into());
+                    }
+                }
+                let value = if r.integer {
+                    toml::Value::Integer(v as i64)
+                } else {
+                    toml::Value::Float(v)
+                };
+                if r.key == "protocol.levels" {
+                    let pr = t["protocol"].as_table_mut().unwrap();
+                    pr.remove("ramp");
+                    pr.insert("levels".into(), toml::Value::Array(vec![value]));
+                } else {
+                    let mut at = &mut t;
+                    for k in &path[..path.len() - 1] {
+                        at = at.get_mut(*k).unwrap().as_table_mut().unwrap();
+                    }
+                    at.insert(path[path.len() - 1].to_string(), value);
+                }
+                let raw: Scene = toml::from_str(&toml::to_string(&t).unwrap()).unwrap();
+                let e = raw
+                    .clone()
+                    .check()
+                    .expect_err(&format!("{} = {v}", r.key))
+                    .to_string();
+                assert!(
+                    e.starts_with(r.key) && e.contains(&r.allowed()),
+                    "{} = {v}: {e}",
+                    r.key
+                );
+                let engine_holds = ["solver.", "materials.", "gravity.", "box.", "rest."]
+                    .iter()
+                    .any(|p| r.key.starts_with(p))
+                    || r.key == "particles.density";
+                // A negative count has no u32 for the engine to hold (the scene refuses it).
+                if engine_holds && !(r.integer && v < 0.0) {
+                    let c = raw.world_config_unchecked::<Fx>().validate();
+                    assert_eq!(c.map_err(|e| e.name), Err(r.key), "{} = {v}", r.key);
+                }
+                tried += 1;
+            }
+        }
+        assert!(tried >= 70, "{tried}");
     }
 }

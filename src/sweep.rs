@@ -6,7 +6,7 @@
 
 use crate::run::{self, RunEnd, RunOptions};
 use crate::rundir::{self, RunError, RunStatus};
-use crate::scene::Scene;
+use crate::scene::ValidScene;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -24,7 +24,7 @@ pub enum Role {
 #[derive(Clone, Debug)]
 pub struct Job {
     pub name: String,
-    pub scene: Scene,
+    pub scene: ValidScene,
     pub dir: PathBuf,
     pub role: Role,
 }

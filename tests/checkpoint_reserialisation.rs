@@ -3,13 +3,13 @@
 //! scalars, and the loaded world has the same state hash as the saved one.
 
 use polytap::run::{self, RunOptions};
-use polytap::scene::Scene;
+use polytap::scene::{Scene, ValidScene};
 use polytap::state::checkpoint::{self, WorldSnapshot};
 use polytap::state::state_hash;
 use std::path::Path;
 
-fn scene(scalar: &str) -> Scene {
-    let mut s = Scene::preset("quick").unwrap();
+fn scene(scalar: &str) -> ValidScene {
+    let mut s = Scene::preset("quick").unwrap().into_scene();
     s.scalar = polytap::num::ScalarKind::parse(scalar).unwrap();
     s.particles.count = 60;
     s.protocol.taps_per_level = 2;
@@ -17,7 +17,7 @@ fn scene(scalar: &str) -> Scene {
     s.protocol.checkpoint_every = 2;
     s.protocol.ramp = None;
     s.protocol.levels = Some(vec![3.0, 2.0]);
-    s
+    s.check().unwrap()
 }
 
 fn roundtrip(scalar: &str) {
@@ -47,7 +47,7 @@ fn roundtrip(scalar: &str) {
     assert_eq!(resaved, original, "save → load → save changed the bytes");
 }
 
-fn through_world<S: polytap::num::Scalar>(s: &Scene, snap: &WorldSnapshot) {
+fn through_world<S: polytap::num::Scalar>(s: &ValidScene, snap: &WorldSnapshot) {
     let mut w = s.session::<S>().unwrap().into_world();
     snap.restore(&mut w).unwrap();
     let again = WorldSnapshot::capture(&w);

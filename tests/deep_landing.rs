@@ -24,9 +24,10 @@ use polytap::scene::{Scene, ShapeSpec};
 
 #[test]
 fn a_hard_landing_does_not_collapse_the_pile() {
-    let mut scene = Scene::preset("quick").unwrap();
+    let mut scene = Scene::preset("quick").unwrap().into_scene();
     scene.particles.shape = ShapeSpec::Sides(14);
     scene.preparation.seed = 15;
+    let scene = scene.check().unwrap();
     let mut w = scene.session::<Fx>().unwrap().into_world();
     assert!(
         polytap::scenes::settle(&mut w, 20_000).unwrap().is_some(),

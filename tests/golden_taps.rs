@@ -103,7 +103,7 @@ fn every_golden_scene_has_a_test() {
 #[test]
 fn a_one_ulp_change_of_the_linear_slop_is_caught_at_the_first_differing_tap() {
     let path = golden_dir().join("pentagons.toml");
-    let mut scene = Scene::from_toml(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let mut scene = Scene::parse(&std::fs::read_to_string(&path).unwrap()).unwrap();
     let before = polytap::num::Fx::from_num(scene.solver.linear_slop);
     scene.solver.linear_slop += 2f64.powi(-32);
     let after = polytap::num::Fx::from_num(scene.solver.linear_slop);
@@ -115,6 +115,7 @@ fn a_one_ulp_change_of_the_linear_slop_is_caught_at_the_first_differing_tap() {
     let golden =
         GoldenFile::parse(&std::fs::read_to_string(path.with_extension("hashes")).unwrap())
             .unwrap();
+    let scene = scene.check().unwrap();
     let actual = golden::replay(&scene, &work("pentagons-slop-ulp")).unwrap();
     // Compare taps only: the fingerprint differs too (the scene changed), and that is reported,
     // but the point is the tap-level divergence.

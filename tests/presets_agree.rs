@@ -63,7 +63,6 @@ fn a_scene_file_without_its_optional_keys_is_the_paper_preset() {
         );
     }
     let minimal = Scene::from_toml(&toml::to_string(&minimal).unwrap()).unwrap();
-    minimal.validate().unwrap();
     assert_eq!(
         minimal.to_toml(),
         paper.to_toml(),
@@ -93,7 +92,7 @@ fn quick_and_tiny_are_the_paper_physics_on_other_schedules() {
     let paper = Scene::preset("paper").unwrap();
     for name in ["quick", "tiny"] {
         let s = Scene::preset(name).unwrap();
-        let (mut a, b) = (s.clone(), paper.clone());
+        let (mut a, b) = (s.into_scene(), paper.clone());
         // What a preset is for: its schedule, its size and its seed.
         a.protocol = b.protocol.clone();
         a.preparation = b.preparation.clone();
@@ -132,8 +131,6 @@ fn every_committed_scene_file_parses_validates_and_round_trips() {
     for f in &files {
         let text = std::fs::read_to_string(f).unwrap();
         let s = Scene::from_toml(&text).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
-        s.validate()
-            .unwrap_or_else(|e| panic!("{}: {e}", f.display()));
         let again = Scene::from_toml(&s.to_toml()).unwrap();
         assert_eq!(again, s, "{}: to_toml does not round-trip", f.display());
     }

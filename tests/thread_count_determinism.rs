@@ -20,7 +20,7 @@ fn jobs(root: &Path) -> Vec<Job> {
         .into_iter()
         .enumerate()
         .map(|(i, shape)| {
-            let mut s = Scene::preset("quick").unwrap();
+            let mut s = Scene::preset("quick").unwrap().into_scene();
             s.particles.shape = shape;
             s.particles.count = 50;
             s.preparation.seed = 10 + i as u64;
@@ -35,7 +35,7 @@ fn jobs(root: &Path) -> Vec<Job> {
             }
             Job {
                 name: format!("run{i}"),
-                scene: s,
+                scene: s.check().unwrap(),
                 dir: root.join(format!("run{i}")),
                 role: polytap::sweep::Role::Coarse,
             }

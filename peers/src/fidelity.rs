@@ -23,7 +23,7 @@ use polytap::estimate::thread_cpu_ms;
 use polytap::measure;
 use polytap::num::{Fx, Rot, Scalar, ScalarKind, Vec2};
 use polytap::protocol::tap::tap;
-use polytap::scene::{Scene, preset_text};
+use polytap::scene::{Scene, ValidScene, preset_text};
 use polytap::shape::ShapeKind;
 use polytap::world::{BodyInit, World};
 use std::fmt::Write as _;
@@ -109,7 +109,7 @@ fn scene_for(
     seed: u64,
     levels: &[f64],
     overrides: &[(String, String)],
-) -> Result<Scene, String> {
+) -> Result<ValidScene, String> {
     let mut t: toml::Table = preset_text("paper")
         .map_err(|e| e.to_string())?
         .parse()
@@ -224,7 +224,7 @@ struct Box2d {
 }
 
 impl Box2d {
-    fn new(scene: &Scene, opts: box2d231::Options) -> Result<Box2d, String> {
+    fn new(scene: &ValidScene, opts: box2d231::Options) -> Result<Box2d, String> {
         if (scene.particles.skin - 0.01).abs() > 1e-12 && scene.shape_kind() != ShapeKind::Disk {
             return Err("Box2D 2.3.1's polygon skin is fixed at 0.01 (b2_polygonRadius)".into());
         }
@@ -252,7 +252,7 @@ impl Box2d {
         );
         // Placement: polytap's, in the default scalar (the Fx run starts from the same poses).
         let start = scene.session::<Fx>().map_err(|e| e.to_string())?.into_world();
-        let shape = scene.shape::<f64>().map_err(|e| e.to_string())?;
+        let shape = scene.shape::<f64>();
         let verts: Vec<(f64, f64)> = shape.vertices().iter().map(|v| (v.x, v.y)).collect();
         for i in 0..start.body_count() {
             let p = start.positions()[i].to_f64();
@@ -400,7 +400,7 @@ fn poses_of(w: &World<Fx>) -> Vec<BodyInit<f64>> {
         .collect()
 }
 
-fn engine(spec: &EngineSpec, scene: &Scene) -> Result<Box<dyn Engine>, String> {
+fn engine(spec: &EngineSpec, scene: &ValidScene) -> Result<Box<dyn Engine>, String> {
     Ok(match spec {
         EngineSpec::Polytap { .. } => match scene.scalar_kind() {
             ScalarKind::Fixed => Box::new(Polytap {

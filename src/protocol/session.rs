@@ -44,7 +44,7 @@ pub enum SessionError {
     /// The scene cannot be set up (a bad shape, a world the engine refuses): the user's to
     /// fix; nothing was simulated.
     Input(String),
-    /// The particles do not fit the box (`Scene::session` names the key to change).
+    /// The particles do not fit the box (`ValidScene::session` names the key to change).
     Placement(PlacementError),
     /// A step failed (`during` says where: the preparation, or which tap at which Γ).
     Step { during: String, error: StepError },
@@ -128,7 +128,7 @@ pub enum TapEnd {
 
 /// Everything a session starts from: the world's configuration and its one shape, how many
 /// particles to place with which seed, the schedule, and the step caps of settling and of a
-/// tap. Built from a scene by `Scene::session`, or by hand.
+/// tap. Built from a scene by `ValidScene::session`, or by hand.
 #[derive(Clone, Debug)]
 pub struct Plan<S: Scalar> {
     pub config: WorldConfig<S>,
@@ -155,7 +155,7 @@ pub struct Session<S: Scalar> {
 
 impl<S: Scalar> Session<S> {
     /// Place the plan's particles (seeded random placement, not yet settled), polling `stop`
-    /// while placing; `None` if it was set. (`Scene::session` builds the plan of a scene.)
+    /// while placing; `None` if it was set. (`ValidScene::session` builds the plan of a scene.)
     pub fn place(
         plan: Plan<S>,
         stop: Option<&AtomicBool>,

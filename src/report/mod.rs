@@ -14,7 +14,6 @@ use crate::protocol::schedule::Branch;
 pub use crate::rundir::levels::LevelRow;
 use crate::rundir::taps::{self, TapRow};
 use crate::rundir::{self, RunError};
-use crate::scene::Scene;
 use crate::shape::ShapeKind;
 use std::path::{Path, PathBuf};
 use std::sync::Once;
@@ -92,7 +91,7 @@ pub fn sides_key(s: ShapeKind) -> u32 {
 /// Read one run directory (its scene and levels.csv, and taps.csv for per-tap data) with the
 /// role the sweep's manifest gives it.
 pub fn load_run(dir: &Path, role: Role) -> Result<RunData, RunError> {
-    let scene: Scene = rundir::read_scene(dir)?;
+    let scene = rundir::read_scene(dir)?;
     let name = dir
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())

@@ -6,7 +6,7 @@ use super::register_font;
 use crate::measure::packing_fraction;
 use crate::num::{Fx, Scalar, ScalarKind};
 use crate::rundir::{self, RunError};
-use crate::scene::Scene;
+use crate::scene::{Scene, ValidScene};
 use crate::state::checkpoint::{self, CheckpointData};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -52,7 +52,7 @@ struct Pile {
 }
 
 fn draw<S: Scalar>(
-    scene: &Scene,
+    scene: &ValidScene,
     data: &CheckpointData,
     out: &Path,
     ext: &str,

@@ -25,7 +25,7 @@ pub use info::RunStatus;
 pub use lock::RunLock;
 
 use crate::num::ScalarKind;
-use crate::scene::Scene;
+use crate::scene::{Scene, ValidScene};
 use crate::state::checkpoint::{self, CheckpointData, CheckpointError, write_atomic};
 use crate::state::hash::StateHash;
 use core::fmt;
@@ -107,7 +107,7 @@ pub fn fingerprint(scene: &Scene) -> String {
 }
 
 /// The resolved scene of an existing run directory.
-pub fn read_scene(dir: &Path) -> Result<Scene, RunError> {
+pub fn read_scene(dir: &Path) -> Result<ValidScene, RunError> {
     let path = dir.join(SCENE_FILE);
     let text = std::fs::read_to_string(&path).map_err(|e| {
         RunError::Input(format!(
@@ -232,7 +232,7 @@ pub fn write_checkpoint(dir: &Path, fp: &str, data: &CheckpointData) -> Result<(
 /// before its first checkpoint (then taps.csv must have no rows — else the checkpoint was
 /// lost, and starting over would silently throw the rows away). A checkpoint of another
 /// build, scalar or scene is refused with the reason.
-pub fn read_checkpoint(dir: &Path, scene: &Scene) -> Result<Option<CheckpointData>, RunError> {
+pub fn read_checkpoint(dir: &Path, scene: &ValidScene) -> Result<Option<CheckpointData>, RunError> {
     let path = dir.join(CHECKPOINT_FILE);
     match std::fs::read(&path) {
         Ok(bytes) => {

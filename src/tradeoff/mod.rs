@@ -34,7 +34,7 @@ use crate::num::{Fx, Scalar};
 use crate::protocol::schedule::Schedule;
 use crate::protocol::session::{SessionError, Settling, TapEnd};
 use crate::rundir::{self, RunError};
-use crate::scene::{SOLVER_KINDS, Scene, ShapeSpec};
+use crate::scene::{SOLVER_KINDS, Scene, ShapeSpec, ValidScene};
 use serde::{Deserialize, Serialize};
 use stats::Interval;
 use std::path::{Path, PathBuf};
@@ -299,8 +299,10 @@ impl Design {
     /// The scene of `cell`'s pile `k`: the `paper` preset with this design's pile, Γ values and
     /// the cell's settings (the soft step with Box2D v3's speculative distance, 0.02, as
     /// contact margin, as `estimate` uses it).
-    pub fn scene(&self, cell: &Cell, k: usize) -> Result<Scene, String> {
-        let mut s = Scene::preset("paper").map_err(|e| e.to_string())?;
+    pub fn scene(&self, cell: &Cell, k: usize) -> Result<ValidScene, String> {
+        let mut s = Scene::preset("paper")
+            .map_err(|e| e.to_string())?
+            .into_scene();
         s.particles.shape = self.shape;
         s.particles.count = self.particles;
         s.preparation.seed = self.seed + k as u64;
@@ -332,8 +334,7 @@ impl Design {
         s.protocol.levels = Some(self.gammas.clone());
         s.protocol.taps_per_level = self.taps as i64;
         s.protocol.average_last = (self.taps - self.discard) as i64;
-        s.validate().map_err(|e| e.to_string())?;
-        Ok(s)
+        s.check().map_err(|e| e.to_string())
     }
 }
 
@@ -439,7 +440,7 @@ fn run_unit<S: Scalar>(design: &Design, cell: &Cell, pile: usize) -> Result<Unit
 
 /// (E(end) − E(start)) / (M g r) of a copy of the settled pile `w` held awake (sleeping off)
 /// for 10 time units; `None` if a step fails.
-fn energy_drift<S: Scalar>(w: &crate::world::World<S>, scene: &Scene) -> Option<f64> {
+fn energy_drift<S: Scalar>(w: &crate::world::World<S>, scene: &ValidScene) -> Option<f64> {
     let mut awake = w.clone();
     awake.set_sleep(false);
     let mass: f64 = awake.masses().map(|m| m.to_f64()).sum();
