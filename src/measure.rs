@@ -107,13 +107,27 @@ pub fn penetration<S: Scalar>(w: &World<S>) -> Penetration {
 ///   slab and `A` the area of one particle (the core N-gon or disk).
 /// - **φ_area**: the total area of the particles clipped to the slab, divided by the slab's
 ///   area; a second estimator that does not count whole particles at the slab's edges.
+///
+/// **Thin piles**: a slab less than [`MIN_SLAB_DIAMETERS`] particle diameters high holds
+/// centres of one or two rows only, and the estimator is not a bulk density (30 pentagons in
+/// the paper's box, H ≈ 2.9 r, read φ = 0.97–1.31). Such a measurement is flagged `thin`; the
+/// level statistics leave it out and count it (`levels.csv`'s `thin`), so no figure or
+/// verdict uses it. Above that, the count's resolution is one row against the slab, ±s/(H/2)
+/// for rows of height s (a perfect lattice of squares reads 1 ± 0.07 at 8 rows, ± 0.013 at
+/// 40: `tests/packing_fraction.rs`); in a disordered pile it averages out over the taps.
 #[derive(Copy, Clone, Debug, Default, PartialEq)]
 pub struct PackingFraction {
     pub phi: f64,
     pub phi_area: f64,
     pub height: f64,
     pub in_slab: usize,
+    /// The slab (H/2) is lower than [`MIN_SLAB_DIAMETERS`] bounding diameters.
+    pub thin: bool,
 }
+
+/// The lowest slab, in particle (bounding) diameters, whose φ is taken as a bulk density: 2,
+/// i.e. a pile at least 8 bounding radii high (the paper's piles: ≈ 40 r).
+pub const MIN_SLAB_DIAMETERS: f64 = 2.0;
 
 /// φ and φ_area of the current pile (see [`PackingFraction`]).
 pub fn packing_fraction<S: Scalar>(w: &World<S>) -> PackingFraction {
@@ -149,12 +163,14 @@ pub fn packing_fraction<S: Scalar>(w: &World<S>) -> PackingFraction {
     let in_slab = counted.len();
     let count_area = sorted_sum(&mut counted);
     let clipped_area = sorted_sum(&mut clipped);
+    let thin = hi - lo < MIN_SLAB_DIAMETERS * 2.0 * bound;
     if slab_area <= 0.0 {
         return PackingFraction {
             phi: 0.0,
             phi_area: 0.0,
             height,
             in_slab,
+            thin: true,
         };
     }
     PackingFraction {
@@ -162,7 +178,114 @@ pub fn packing_fraction<S: Scalar>(w: &World<S>) -> PackingFraction {
         phi_area: clipped_area / slab_area,
         height,
         in_slab,
+        thin,
     }
+}
+
+/// A 2×2 tensor, row-major: `xy` is the x row's y column.
+#[derive(Copy, Clone, Debug, Default, PartialEq)]
+pub struct Tensor {
+    pub xx: f64,
+    pub xy: f64,
+    pub yx: f64,
+    pub yy: f64,
+}
+
+impl Tensor {
+    /// The tensor times `k`.
+    pub fn scaled(self, k: f64) -> Tensor {
+        Tensor {
+            xx: self.xx * k,
+            xy: self.xy * k,
+            yx: self.yx * k,
+            yy: self.yy * k,
+        }
+    }
+
+    /// The pressure, half the trace (compression positive).
+    pub fn pressure(&self) -> f64 {
+        0.5 * (self.xx + self.yy)
+    }
+}
+
+/// The time the solver's stored impulses act over: a step for Box2D 2.x, a sub-step for the
+/// soft step (whose accumulated impulse is applied, warm-started, in every sub-step).
+fn impulse_time<S: Scalar>(w: &World<S>) -> f64 {
+    let s = &w.config().solver;
+    match s.kind {
+        crate::config::SolverKind::Box2d2x => s.dt.to_f64(),
+        crate::config::SolverKind::SoftStep => s.dt.to_f64() / f64::from(s.soft.substeps.max(1)),
+    }
+}
+
+/// The force moment tensor of the particles whose centres lie at heights `lo ≤ y < hi` above
+/// the floor, from the solver's accumulated contact impulses (forces = impulse / the time they
+/// act over, exact for a pile at rest):
+///
+/// ```text
+/// Σ = − Σ_{i : lo ≤ y_i < hi}  Σ_{contacts c of i}  (p_c − x_i) ⊗ F_{c→i}
+/// ```
+///
+/// with `p_c` the contact point, `x_i` the particle's centre and `F_{c→i}` the force the
+/// contact exerts on particle `i` (normal and friction parts; the walls' contacts included).
+/// Compression is positive: a column of `K` touching disks of radius `r` and weight `mg`
+/// resting on the floor has Σ_yy = K²·mg·r over all its particles (per particle `k` from
+/// the bottom, `mg·r·(2(K − k) + 1)`). Divided by the region's area it is the mean stress
+/// (Love–Weber); Pugnaloni et al. (PRE 2010, the paper's ref. for disks) use it to tell
+/// packings of equal φ apart. Sums are taken over sorted terms, so the result does not depend
+/// on the order the particles were created in.
+pub fn force_moment<S: Scalar>(w: &World<S>, lo: f64, hi: f64) -> Tensor {
+    let floor = w.container().y.to_f64();
+    let per = 1.0 / impulse_time(w);
+    let inside = |i: usize| {
+        let y = w.positions()[i].y.to_f64() - floor;
+        y >= lo && y < hi
+    };
+    let n_bodies = w.body_count();
+    let mut terms: [Vec<f64>; 4] = Default::default();
+    for c in w.contacts() {
+        let n = c.normal.to_f64();
+        let (n, t) = ((n.x, n.y), (n.y, -n.x)); // t = `rperp(n)`, the solvers' tangent
+        let a = c.a as usize;
+        let b = (c.other as usize) < n_bodies;
+        for p in &c.points[..usize::from(c.count)] {
+            let (ln, lt) = (p.normal_impulse.to_f64(), p.tangent_impulse.to_f64());
+            // The force on the contact's B side (the other particle, or the wall); A gets −F.
+            let f = ((ln * n.0 + lt * t.0) * per, (ln * n.1 + lt * t.1) * per);
+            let at = p.point.to_f64();
+            let at = (at.x, at.y);
+            let mut add = |i: usize, sign: f64| {
+                let x = w.positions()[i].to_f64();
+                let (dx, dy) = (at.0 - x.x, at.1 - x.y);
+                let (fx, fy) = (sign * f.0, sign * f.1);
+                for (k, v) in [-dx * fx, -dx * fy, -dy * fx, -dy * fy]
+                    .into_iter()
+                    .enumerate()
+                {
+                    terms[k].push(v);
+                }
+            };
+            if inside(a) {
+                add(a, -1.0);
+            }
+            if b && inside(c.other as usize) {
+                add(c.other as usize, 1.0);
+            }
+        }
+    }
+    let [xx, xy, yx, yy] = terms.map(|mut v| sorted_sum(&mut v));
+    Tensor { xx, xy, yx, yy }
+}
+
+/// The mean stress in the slab φ is measured in (`H/4 ≤ y < 3H/4`, [`PackingFraction`]'s
+/// `height`): [`force_moment`] of the slab's particles per unit slab area.
+pub fn slab_stress<S: Scalar>(w: &World<S>, packing: &PackingFraction) -> Tensor {
+    let (lo, hi) = (0.25 * packing.height, 0.75 * packing.height);
+    let area = w.config().container.width.to_f64() * (hi - lo);
+    if area <= 0.0 {
+        return Tensor::default();
+    }
+    force_moment(w, lo, hi).scaled(1.0 / area)
 }
 
 /// Sum in ascending order: the same result for any permutation of the terms.

@@ -1,6 +1,7 @@
 //! `polytap reproduce`: the paper's samples as one sweep — one run per shape on the preset's
 //! schedule, plus independent N = 14 realizations on a fine schedule over Γ ∈ [2.8, 4.0] for
-//! Fig. 4 — each in its own run directory, in parallel across runs, then the figures and the
+//! Fig. 4 (and, if the preset's sweep plan says so, fine runs of other shapes and long anneals
+//! at one Γ) — each in its own run directory, in parallel across runs, then the figures and the
 //! summary. Re-running the same command resumes: finished runs are skipped, interrupted ones
 //! continue from their checkpoints.
 //!
@@ -9,7 +10,7 @@
 //! ```text
 //! DIR/sweep.json          the plan: preset, runs (name, role, shape, seed, taps, particles; sweep.rs)
 //! DIR/runs/<name>/        one run directory per run (see run.rs)
-//! DIR/figures/fig1..5.*   SVG, PNG and the CSV behind each figure
+//! DIR/figures/fig1..6.*   SVG, PNG and the CSV behind each figure (6: stress vs φ, beyond the paper)
 //! DIR/summary.md, .json   the paper's claims checked against the data
 //! ```
 
@@ -22,9 +23,10 @@ use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
 /// The sweep plans of the built-in presets, embedded: `scenes/<preset>.sweep.toml`.
-const SWEEP_PLANS: [(&str, &str); 3] = [
+const SWEEP_PLANS: [(&str, &str); 4] = [
     ("paper", include_str!("../scenes/paper.sweep.toml")),
     ("quick", include_str!("../scenes/quick.sweep.toml")),
+    ("survey", include_str!("../scenes/survey.sweep.toml")),
     ("tiny", include_str!("../scenes/tiny.sweep.toml")),
 ];
 
@@ -39,6 +41,9 @@ pub struct SweepPlan {
     #[serde(default)]
     pub decreasing_only: Vec<ShapeSpec>,
     pub fine: FinePlan,
+    /// Slow anneals at one low Γ (the tilers' approach to φ ≈ 1), if the preset has any.
+    #[serde(default)]
+    pub anneal: Option<AnnealPlan>,
 }
 
 /// The fine runs: realization r of `shape` gets the preset's seed + `seed_offset` + r and this
@@ -51,6 +56,23 @@ pub struct FinePlan {
     pub taps_per_level: i64,
     pub average_last: i64,
     pub ramp: Ramp,
+    /// Other shapes run once each on the same fine schedule (the transition's onset: N = 12,
+    /// 13, 16, 20 beside Fig. 4's N = 14), as realization 1 with seed + `seed_offset` + 100·k
+    /// for the k-th (1-based).
+    #[serde(default)]
+    pub also: Vec<ShapeSpec>,
+}
+
+/// Anneal runs: each shape tapped `taps` times at one Γ (seed + `seed_offset` + i for the
+/// i-th shape), the last `average_last` averaged.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AnnealPlan {
+    pub shapes: Vec<ShapeSpec>,
+    pub gamma: f64,
+    pub taps: i64,
+    pub average_last: i64,
+    pub seed_offset: u64,
 }
 
 /// A built-in preset's sweep plan.
@@ -132,6 +154,12 @@ pub fn plan(
             if let Some(r) = &mut s.protocol.ramp {
                 r.back = false;
             }
+            // An explicit list: up to its lowest Γ (where the increasing branch starts).
+            if let Some(l) = &mut s.protocol.levels {
+                if let Some(k) = (1..l.len()).find(|&k| l[k] > l[k - 1]) {
+                    l.truncate(k);
+                }
+            }
         }
         let name = slug(spec);
         jobs.push(Job {
@@ -142,20 +170,48 @@ pub fn plan(
         });
     }
     let fine = &sweep.fine;
-    for r in 1..=realizations {
+    let fine_runs = (1..=realizations)
+        .map(|r| (fine.shape, r, fine.seed_offset + u64::from(r)))
+        .chain(
+            (fine.also.iter().enumerate())
+                .map(|(k, spec)| (*spec, 1, fine.seed_offset + 100 * (k as u64 + 1))),
+        );
+    for (spec, r, offset) in fine_runs {
         let mut s = base.clone();
-        s.particles.shape = fine.shape;
-        s.preparation.seed = base.preparation.seed + fine.seed_offset + r as u64;
+        s.particles.shape = spec;
+        s.preparation.seed = base.preparation.seed + offset;
         s.protocol.ramp = Some(fine.ramp.clone());
         s.protocol.levels = None;
         s.protocol.taps_per_level = fine.taps_per_level;
         s.protocol.average_last = fine.average_last;
-        let name = format!("{}-fine-{r}", slug(&fine.shape));
+        let name = format!("{}-fine-{r}", slug(&spec));
         jobs.push(Job {
             dir: out.join("runs").join(&name),
-            scene: check(s, format!("fine run {r}"))?,
+            scene: check(s, format!("fine run {name}"))?,
             name,
             role: Role::Fine(r),
+        });
+    }
+    for (i, spec) in sweep
+        .anneal
+        .iter()
+        .flat_map(|a| a.shapes.iter())
+        .enumerate()
+    {
+        let a = sweep.anneal.as_ref().expect("iterating its shapes");
+        let mut s = base.clone();
+        s.particles.shape = *spec;
+        s.preparation.seed = base.preparation.seed + a.seed_offset + i as u64;
+        s.protocol.ramp = None;
+        s.protocol.levels = Some(vec![a.gamma]);
+        s.protocol.taps_per_level = a.taps;
+        s.protocol.average_last = a.average_last;
+        let name = format!("{}-anneal", slug(spec));
+        jobs.push(Job {
+            dir: out.join("runs").join(&name),
+            scene: check(s, format!("anneal run {name}"))?,
+            name,
+            role: Role::Anneal,
         });
     }
     Ok(jobs)
@@ -317,16 +373,62 @@ mod tests {
             assert!(!p.shapes.is_empty(), "{name}");
         }
         let e = sweep_plan("nope").unwrap_err();
-        assert!(e.contains("paper, quick, tiny"), "{e}");
+        assert!(e.contains("paper, quick, survey, tiny"), "{e}");
+    }
+
+    /// The survey's plan: 19 coarse runs (both branches for N ≤ 12 and disks, the decreasing
+    /// half for N ≥ 13), the fine runs (N = 14 twice, N = 12, 13, 16, 20 once), three anneals.
+    #[test]
+    fn the_survey_plans_every_sample_the_transition_and_the_anneals() {
+        let jobs = plan(
+            "survey",
+            &default_shapes("survey").unwrap(),
+            2,
+            None,
+            Path::new("/x"),
+        )
+        .unwrap();
+        let names: Vec<&str> = jobs.iter().map(|j| j.name.as_str()).collect();
+        let count = |r: fn(&Role) -> bool| jobs.iter().filter(|j| r(&j.role)).count();
+        assert_eq!(count(|r| *r == Role::Coarse), 19, "{names:?}");
+        assert_eq!(count(|r| matches!(r, Role::Fine(_))), 6, "{names:?}");
+        assert_eq!(count(|r| *r == Role::Anneal), 3, "{names:?}");
+        for n in [
+            "n14-fine-1",
+            "n14-fine-2",
+            "n12-fine-1",
+            "n20-fine-1",
+            "n03-anneal",
+            "n06-anneal",
+        ] {
+            assert!(names.contains(&n), "{n}: {names:?}");
+        }
+        let levels = |name: &str| {
+            let j = jobs.iter().find(|j| j.name == name).unwrap();
+            j.scene.schedule().levels.len()
+        };
+        assert_eq!(
+            (levels("n12"), levels("disk"), levels("n13"), levels("n20")),
+            (15, 15, 8, 8)
+        );
+        assert_eq!((levels("n14-fine-1"), levels("n04-anneal")), (18, 1));
+        let seeds: std::collections::BTreeSet<u64> =
+            jobs.iter().map(|j| j.scene.preparation.seed).collect();
+        assert_eq!(seeds.len(), jobs.len(), "every run its own seed");
+        let taps: u64 = jobs.iter().map(|j| j.scene.schedule().total_taps()).sum();
+        assert_eq!(taps, 11 * 15 * 40 + 8 * 8 * 40 + 6 * 18 * 12 + 3 * 400);
     }
 
     #[test]
     fn each_preset_plans_the_sweep_it_always_planned() {
-        // Recorded at 53d3689, before the sweep plans moved from code into scenes/*.sweep.toml.
+        // Recorded at 53d3689, before the sweep plans moved from code into scenes/*.sweep.toml;
+        // tiny's again when its box narrowed to 8 r (a pile thick enough for φ), survey's when
+        // it was added.
         for (preset, want) in [
             ("paper", "1df0ddf720a939cc5ba8e243ba855b3a"),
             ("quick", "7b6fcbee52a36fc1f85c02f1fd501ad8"),
-            ("tiny", "b7c2195f1e79101d8c9490f91f5a5b7f"),
+            ("tiny", "566a54eea12467e6e982e830998d1923"),
+            ("survey", "1500a7dbb510de0154ac558b54ecda49"),
         ] {
             assert_eq!(digest(preset), want, "{preset}");
         }

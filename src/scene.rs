@@ -26,9 +26,10 @@ use core::fmt;
 use serde::{Deserialize, Serialize};
 
 /// The built-in presets, embedded in the binary.
-pub const PRESETS: [(&str, &str); 3] = [
+pub const PRESETS: [(&str, &str); 4] = [
     ("paper", include_str!("../scenes/paper.toml")),
     ("quick", include_str!("../scenes/quick.toml")),
+    ("survey", include_str!("../scenes/survey.toml")),
     ("tiny", include_str!("../scenes/tiny.toml")),
 ];
 

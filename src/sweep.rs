@@ -16,8 +16,10 @@ use std::path::{Path, PathBuf};
 pub enum Role {
     /// A sample of one shape on the main schedule (Figs 1, 2, 3, 5).
     Coarse,
-    /// A realization on the fine schedule across the N ≥ 13 transition (Fig. 4).
+    /// A realization on the fine schedule across the N ≥ 13 transition (Fig. 4 for N = 14).
     Fine(u32),
+    /// A long run at one low Γ (how φ grows with taps; no figure of the paper's).
+    Anneal,
 }
 
 /// One run of a sweep.
@@ -27,6 +29,17 @@ pub struct Job {
     pub scene: ValidScene,
     pub dir: PathBuf,
     pub role: Role,
+}
+
+impl Role {
+    /// As the manifest records it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Role::Coarse => "coarse",
+            Role::Fine(_) => "fine",
+            Role::Anneal => "anneal",
+        }
+    }
 }
 
 pub const MANIFEST_FILE: &str = "sweep.json";
@@ -42,7 +55,7 @@ pub struct Manifest {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ManifestEntry {
     pub name: String,
-    /// "coarse" or "fine".
+    /// "coarse", "fine" or "anneal".
     pub role: String,
     pub shape: String,
     pub seed: u64,
@@ -63,17 +76,14 @@ impl Manifest {
             .iter()
             .map(|j| ManifestEntry {
                 name: j.name.clone(),
-                role: match j.role {
-                    Role::Coarse => "coarse".into(),
-                    Role::Fine(_) => "fine".into(),
-                },
+                role: j.role.name().into(),
                 shape: j.scene.particles.shape.label(),
                 seed: j.scene.preparation.seed,
                 taps: j.scene.schedule().total_taps(),
                 particles: Some(j.scene.particles.count),
                 realization: match j.role {
-                    Role::Coarse => None,
                     Role::Fine(r) => Some(r),
+                    Role::Coarse | Role::Anneal => None,
                 },
             })
             .collect();
@@ -120,6 +130,7 @@ impl Manifest {
                             .and_then(|k| k.parse().ok())
                             .unwrap_or(0),
                     ),
+                    ("anneal", _) => Role::Anneal,
                     _ => Role::Coarse,
                 };
                 (r.name.clone(), role)

@@ -26,6 +26,10 @@ fn tiny_scene(dir: &Path, taps_per_level: u32, levels: &str) -> PathBuf {
         .map(|l| {
             if l.starts_with("count =") {
                 "count = 40".to_string()
+            } else if l.starts_with("width =") {
+                // As the tiny preset: 40 particles in the paper's box are one layer, too thin
+                // for φ (the guard would flag every tap); in a box 8 r wide they are not.
+                "width = 8.0".to_string()
             } else if l.starts_with("taps_per_level =") {
                 format!("taps_per_level = {taps_per_level}")
             } else if l.starts_with("average_last =") {
@@ -69,7 +73,7 @@ fn a_run_writes_every_output_file_and_column() {
     let mut lines = taps.lines();
     assert_eq!(
         lines.next().unwrap(),
-        "tap,gamma,branch,level,phi,phi_area,height,steps,settled,hash"
+        "tap,gamma,branch,level,phi,phi_area,height,steps,settled,hash,thin,sigma_xx,sigma_xy,sigma_yy"
     );
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     assert_eq!(rows.len(), 9);
@@ -79,14 +83,14 @@ fn a_run_writes_every_output_file_and_column() {
         ("3.0000", "up", 2),
     ];
     for (i, r) in rows.iter().enumerate() {
-        assert_eq!(r.len(), 10, "row {i}: {r:?}");
+        assert_eq!(r.len(), 14, "row {i}: {r:?}");
         assert_eq!(r[0].parse::<usize>().unwrap(), i + 1);
         let (g, b, l) = expect[i / 3];
         assert_eq!((r[1], r[2], r[3].parse::<usize>().unwrap()), (g, b, l));
         let phi: f64 = r[4].parse().unwrap();
         let phi_area: f64 = r[5].parse().unwrap();
         assert!(
-            phi > 0.3 && phi < 1.3 && phi_area > 0.3 && phi_area < 1.01,
+            phi > 0.3 && phi < 1.0 && phi_area > 0.3 && phi_area < 1.0,
             "φ {phi}, φ_area {phi_area}"
         );
         assert!(r[6].parse::<f64>().unwrap() > 1.0, "height");
@@ -97,18 +101,37 @@ fn a_run_writes_every_output_file_and_column() {
             "hash {}",
             r[9]
         );
+        assert_eq!(r[10], "false", "thin");
+        let (sxx, syy): (f64, f64) = (r[11].parse().unwrap(), r[13].parse().unwrap());
+        // Compressed both ways (in a box 8 r wide the walls carry part of the weight and the
+        // horizontal stress can exceed the vertical one: measured σ_xx 2.05, σ_yy 1.87).
+        assert!(
+            sxx > 0.0 && syy > 0.0,
+            "a resting pile is compressed: σ_xx {sxx}, σ_yy {syy}"
+        );
+        assert!(r[12].parse::<f64>().unwrap().abs() < sxx.max(syy), "σ_xy");
     }
 
     let levels = std::fs::read_to_string(out.join("levels.csv")).unwrap();
     let lv: Vec<&str> = levels.lines().collect();
     assert_eq!(
         lv[0],
-        "level,gamma,branch,n,mean_phi,std_phi,sem_phi,mean_phi_area,std_phi_area,sem_phi_area,unsettled,tau_phi,sem_phi_corr"
+        "level,gamma,branch,n,mean_phi,std_phi,sem_phi,mean_phi_area,std_phi_area,sem_phi_area,unsettled,tau_phi,sem_phi_corr,thin,mean_sigma_xx,mean_sigma_xy,mean_sigma_yy,mean_pressure,std_pressure,sem_pressure_corr"
     );
     assert_eq!(lv.len(), 4);
     for (i, l) in lv[1..].iter().enumerate() {
         let f: Vec<&str> = l.split(',').collect();
-        assert_eq!(f.len(), 13);
+        assert_eq!(f.len(), 20);
+        assert_eq!(f[13], "0", "no thin taps");
+        let (sxx, syy, p): (f64, f64, f64) = (
+            f[14].parse().unwrap(),
+            f[16].parse().unwrap(),
+            f[17].parse().unwrap(),
+        );
+        assert!(
+            (p - (sxx + syy) / 2.0).abs() < 1e-6,
+            "pressure = half the trace"
+        );
         assert_eq!(f[0].parse::<usize>().unwrap(), i);
         assert_eq!(f[3], "2", "n = average_last settled taps");
         // The mean is the mean of the level's last two φ values in taps.csv.
@@ -275,7 +298,7 @@ fn every_bad_input_exits_2_with_a_message_naming_the_problem() {
         (
             vec![
                 "--scene".into(),
-                edit("width = 24.8", "width = 1.5").display().to_string(),
+                edit("width = 8.0", "width = 1.5").display().to_string(),
             ],
             "box.width",
         ),
@@ -478,7 +501,7 @@ fn every_bad_input_exits_2_with_a_message_naming_the_problem() {
     let o = run(&[
         "scene",
         "validate",
-        edit("width = 24.8", "width = 1.5").to_str().unwrap(),
+        edit("width = 8.0", "width = 1.5").to_str().unwrap(),
     ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("box.width"));

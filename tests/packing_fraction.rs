@@ -83,3 +83,30 @@ fn the_estimators_agree_when_the_slab_edges_fall_between_rows() {
     assert!((pf.phi - pf.phi_area).abs() < 1e-12);
     assert!((pf.phi - 1.0).abs() < 1e-12);
 }
+
+/// The φ guard: a lattice whose slab (H/2) is lower than two bounding diameters (a pile lower
+/// than 8 bounding radii: one to six rows of squares here) is flagged thin; a taller one is
+/// not, and reads 1 within the count's resolution of one row against the slab.
+#[test]
+fn a_pile_too_thin_for_the_slab_is_flagged() {
+    let side = 2f64.sqrt();
+    for rows in 1..=40 {
+        let pf = packing_fraction(&lattice(17, rows, 0.0));
+        // H = (rows − 0.5)·√2 < 8 below 6.2 rows.
+        assert_eq!(
+            pf.thin,
+            rows <= 6,
+            "{rows} rows: H {:.3}, φ {:.3}",
+            pf.height,
+            pf.phi
+        );
+        if !pf.thin {
+            let resolution = side / (pf.height / 2.0);
+            assert!(
+                (pf.phi - 1.0).abs() <= resolution + 1e-12,
+                "{rows} rows: φ {}",
+                pf.phi
+            );
+        }
+    }
+}

@@ -98,6 +98,8 @@ fn quick_and_tiny_are_the_paper_physics_on_other_schedules() {
         a.preparation = b.preparation.clone();
         a.particles.count = b.particles.count;
         a.particles.shape = b.particles.shape;
+        // tiny's box is narrower, so that its 30 particles make a pile thick enough for φ.
+        a.container.width = b.container.width;
         assert_eq!(
             a.to_toml(),
             b.to_toml(),

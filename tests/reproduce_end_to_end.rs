@@ -49,7 +49,7 @@ fn reproduce_writes_every_figure_and_the_summary() {
     let o = reproduce(&out, "2");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let figs = out.join("figures");
-    for i in 1..=5 {
+    for i in 1..=6 {
         let svg = std::fs::read_to_string(figs.join(format!("fig{i}.svg"))).unwrap();
         assert!(
             svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"),
@@ -193,7 +193,9 @@ fn an_interrupted_reproduce_resumes_without_recomputing() {
             );
         }
     }
-    for f in ["fig1.csv", "fig2.csv", "fig3.csv", "fig4.csv", "fig5.csv"] {
+    for f in [
+        "fig1.csv", "fig2.csv", "fig3.csv", "fig4.csv", "fig5.csv", "fig6.csv",
+    ] {
         assert_eq!(
             std::fs::read(out.join("figures").join(f)).unwrap(),
             std::fs::read(whole.join("figures").join(f)).unwrap(),

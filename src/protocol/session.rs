@@ -25,7 +25,7 @@
 //! ```
 
 use crate::config::WorldConfig;
-use crate::measure::{self, PackingFraction};
+use crate::measure::{self, PackingFraction, Tensor};
 use crate::num::{Fx, Scalar};
 use crate::protocol::deposition::{PlacementError, random_placement_until};
 use crate::protocol::schedule::{Branch, Schedule, format_gamma};
@@ -107,8 +107,11 @@ pub struct TapRecord {
     pub steps: u64,
     /// The box landed and the pile came to rest within the step cap.
     pub settled: bool,
-    /// φ, φ_area and the pile height after the tap.
+    /// φ, φ_area and the pile height after the tap (`thin` if the pile is too low for φ).
     pub packing: PackingFraction,
+    /// The mean stress in φ's slab from the resting contact forces: the force moment tensor
+    /// per unit area ([`measure::slab_stress`]; compression positive).
+    pub stress: Tensor,
     /// The canonical state hash at this tap boundary ([`tap_hash`]).
     pub hash: StateHash,
 }
@@ -249,6 +252,7 @@ impl<S: Scalar> Session<S> {
             return Ok(TapEnd::Interrupted { steps: out.steps });
         }
         self.taps_done = n;
+        let packing = measure::packing_fraction(&self.world);
         Ok(TapEnd::Tap(TapRecord {
             tap: n,
             level: li,
@@ -258,7 +262,8 @@ impl<S: Scalar> Session<S> {
             averaged: self.schedule.is_averaged(within),
             steps: out.steps,
             settled: out.settled,
-            packing: measure::packing_fraction(&self.world),
+            packing,
+            stress: measure::slab_stress(&self.world, &packing),
             hash: tap_hash(&self.world, n, &self.rng),
         }))
     }

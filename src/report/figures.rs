@@ -9,7 +9,9 @@
 //! - Fig. 4: N = 14 on the fine schedule: (a) increasing, (b) decreasing Γ, each realization in
 //!   its own colour and the coarse N = 14 data in black;
 //! - Fig. 5: Δφ vs φ per shape, with a running average (red) and arrows in the direction of
-//!   increasing Γ.
+//!   increasing Γ;
+//! - Fig. 6 (beyond the paper): the slab's mean pressure from the resting contact forces vs φ
+//!   per shape, the two sides of Γ_min in two colours.
 //!
 //! Only shapes present in the data are drawn; a figure with nothing to show says so in place.
 
@@ -81,9 +83,11 @@ pub fn write_all(runs: &[RunData], out: &Path) -> Result<Vec<PathBuf>, String> {
         v.sort_by_key(|r| sides_key(r.shape));
         v
     };
+    // Fig. 4 is N = 14's; fine runs of other shapes (a preset's transition onset) are the
+    // summary's.
     let fine: Vec<&RunData> = runs
         .iter()
-        .filter(|r| matches!(r.role, Role::Fine(_)))
+        .filter(|r| matches!(r.role, Role::Fine(_)) && r.shape == ShapeKind::Polygon(14))
         .collect();
     let mut files = Vec::new();
     let mut out_csv = |name: &str, text: String| -> R {
@@ -126,7 +130,10 @@ pub fn write_all(runs: &[RunData], out: &Path) -> Result<Vec<PathBuf>, String> {
     out_csv("fig5", fluctuations_csv(&coarse))?;
     save_both!(out.join("fig5"), (1600, 1200), draw_fig5, &coarse);
 
-    for i in 1..=5 {
+    out_csv("fig6", stress_csv(&coarse))?;
+    save_both!(out.join("fig6"), (1600, 1200), draw_fig6, &coarse);
+
+    for i in 1..=6 {
         files.push(out.join(format!("fig{i}.svg")));
         files.push(out.join(format!("fig{i}.png")));
     }
@@ -548,7 +555,7 @@ fn draw_fig4<'a, DB: DrawingBackend>(
             let rows: Vec<&LevelRow> = r.branch(branch).into_iter().filter(window).collect();
             let label = match r.role {
                 Role::Fine(n) => format!("realization {n}"),
-                Role::Coarse => r.name.clone(),
+                Role::Coarse | Role::Anneal => r.name.clone(),
             };
             draw_curve(
                 &mut chart,
@@ -660,6 +667,124 @@ fn draw_fig5<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[&RunData
                 .map_err(err)?;
             let (pa, pb) = (chart.backend_coord(&a), chart.backend_coord(&b));
             arrow_head(root, pa, pb, c)?;
+        }
+    }
+    Ok(())
+}
+
+/// Fig. 6's data: per level with a measured stress, φ and the slab's mean stress.
+fn stress_csv(runs: &[&RunData]) -> String {
+    let mut s = String::from(
+        "shape,gamma,branch,side,mean_phi,sem_phi_corr,mean_pressure,sem_pressure_corr,mean_sigma_xx,mean_sigma_yy,mean_sigma_xy\n",
+    );
+    for r in runs {
+        let gmin = gamma_min(r);
+        for l in r.levels.iter().filter(|l| l.n > 0) {
+            if let (Some(st), Some(g)) = (l.stress, gmin) {
+                s.push_str(&format!(
+                    "{},{:.4},{},{},{:.10},{:.10},{:.8},{:.8},{:.8},{:.8},{:.8}\n",
+                    shape_slug(r.shape),
+                    l.gamma,
+                    l.branch,
+                    side(l.gamma, g),
+                    l.mean,
+                    l.sem_corr,
+                    st.pressure,
+                    st.sem_pressure,
+                    st.xx,
+                    st.yy,
+                    st.xy
+                ));
+            }
+        }
+    }
+    s
+}
+
+/// Γ at the level of lowest mean φ (the run's Γ_min), if any level has a φ.
+fn gamma_min(r: &RunData) -> Option<f64> {
+    r.levels
+        .iter()
+        .filter(|l| l.n > 0)
+        .min_by(|a, b| a.mean.total_cmp(&b.mean))
+        .map(|l| l.gamma)
+}
+
+/// Which side of Γ_min a level is on.
+fn side(gamma: f64, gamma_min: f64) -> &'static str {
+    if gamma < gamma_min - 1e-9 {
+        "low"
+    } else if gamma > gamma_min + 1e-9 {
+        "high"
+    } else {
+        "min"
+    }
+}
+
+/// Draws Fig. 6 (beyond the paper): the slab's mean pressure P = (σ_xx + σ_yy)/2 from the
+/// resting contact forces (the force moment tensor per unit area) against φ, per shape,
+/// levels below Γ_min in blue and above it in red — states of equal φ on the two sides of
+/// φ_min told apart by their stress, as the paper suggests (its ref. on disks).
+fn draw_fig6<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[&RunData]) -> R {
+    let runs: Vec<&&RunData> = runs
+        .iter()
+        .filter(|r| r.levels.iter().any(|l| l.n > 0 && l.stress.is_some()))
+        .collect();
+    if runs.is_empty() {
+        return nothing(
+            root,
+            "Fig. 6 needs levels with a measured stress (runs written before σ was recorded have none)",
+        );
+    }
+    let body = titled(
+        root,
+        "Fig. 6 — slab pressure P = (σxx + σyy)/2 [m g / r] vs φ; blue: Γ < Γmin, red: Γ > Γmin, black: Γmin",
+    )?;
+    let panels = body.split_evenly(grid(runs.len()));
+    for (area, r) in panels.iter().zip(&runs) {
+        let g = gamma_min(r).unwrap_or(f64::NAN);
+        let pts: Vec<(f64, f64, f64, &str)> = r
+            .levels
+            .iter()
+            .filter(|l| l.n > 0)
+            .filter_map(|l| {
+                l.stress
+                    .map(|st| (l.mean, st.pressure, st.sem_pressure, side(l.gamma, g)))
+            })
+            .collect();
+        let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+        for &(x, y, e, _) in &pts {
+            x0 = x0.min(x);
+            x1 = x1.max(x);
+            y0 = y0.min(y - e);
+            y1 = y1.max(y + e);
+        }
+        let xp = ((x1 - x0) * 0.1).max(0.002);
+        let yp = ((y1 - y0) * 0.15).max(0.01);
+        let mut chart = ChartBuilder::on(area)
+            .caption(r.label(), ("sans-serif", 20))
+            .margin(8)
+            .x_label_area_size(40)
+            .y_label_area_size(70)
+            .build_cartesian_2d((x0 - xp)..(x1 + xp), (y0 - yp)..(y1 + yp))
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("φ")
+            .y_desc("P [m g / r]")
+            .label_style(("sans-serif", 15))
+            .draw()
+            .map_err(err)?;
+        for (which, colour) in [("low", BLUE), ("high", RED), ("min", BLACK)] {
+            let mine = pts.iter().filter(|p| p.3 == which);
+            chart
+                .draw_series(mine.clone().map(|&(x, y, e, _)| {
+                    ErrorBar::new_vertical(x, y - e, y, y + e, colour.stroke_width(1), 6)
+                }))
+                .map_err(err)?;
+            chart
+                .draw_series(mine.map(|&(x, y, _, _)| Circle::new((x, y), 4, colour.filled())))
+                .map_err(err)?;
         }
     }
     Ok(())

@@ -107,7 +107,9 @@ fn draw<S: Scalar>(
     pile.phi = pf.phi;
     pile.phi_area = pf.phi_area;
     register_font();
-    let scale = 32.0;
+    // 32 px per r, or more for a narrow box, so the picture is at least 640 px wide and its
+    // caption fits.
+    let scale = (600.0 / pile.width).max(32.0);
     let size = (
         (pile.width * scale) as u32 + 40,
         ((pile.top + 3.0) * scale) as u32 + 120,

@@ -18,10 +18,17 @@ pub struct ShapeSummary {
     pub levels: usize,
     pub taps: usize,
     pub unsettled_taps: usize,
+    /// Settled taps on a pile too thin for φ (left out of every level).
+    pub thin_taps: usize,
     pub gamma_min: f64,
     pub phi_min: f64,
     /// The correlation-corrected standard error of φ_min (`sem_phi_corr`).
     pub phi_min_sem: f64,
+    /// The same errors of φ at the lowest and the highest Γ.
+    pub phi_low_sem: f64,
+    pub phi_high_sem: f64,
+    /// The error of the φ range: those of its highest and lowest level combined.
+    pub phi_range_sem: f64,
     /// The minimum is inside the Γ range and both ends lie more than 2 SEM above it.
     pub interior_minimum: bool,
     pub gamma_low: f64,
@@ -63,12 +70,99 @@ pub struct Claim {
     pub claim: String,
     pub verdict: String,
     pub evidence: String,
+    /// The statistic that decides the verdict (absent when not tested).
+    pub stat: Option<Stat>,
+}
+
+/// One comparison a claim makes: `effect ± error` against `threshold`, for `who`.
+#[derive(Clone, Debug, Serialize)]
+pub struct Check {
+    pub who: String,
+    /// What `effect` is (e.g. "φ(lowest Γ) − φ_min").
+    pub measures: String,
+    pub effect: f64,
+    /// The correlation-corrected standard error of `effect` (or, where said, a resolution).
+    pub error: f64,
+    pub threshold: f64,
+    /// The claim holds for `who` when `effect > threshold` (true) or `effect < threshold`.
+    pub above: bool,
+}
+
+impl Check {
+    /// (effect − threshold) / error, positive when the claim holds for `who`.
+    pub fn margin(&self) -> f64 {
+        let d = if self.above {
+            self.effect - self.threshold
+        } else {
+            self.threshold - self.effect
+        };
+        if self.error > 0.0 {
+            d / self.error
+        } else if d > 0.0 {
+            f64::INFINITY
+        } else {
+            f64::NEG_INFINITY
+        }
+    }
+}
+
+/// The deciding comparison of a claim over several shapes or pairs: the one with the smallest
+/// signed margin — the weakest pass when all pass (all must), the strongest failure otherwise
+/// (one suffices) — and whether it decides the verdict at 3 errors.
+#[derive(Clone, Debug, Serialize)]
+pub struct Stat {
+    pub deciding: Check,
+    /// The test: the rule each comparison applies.
+    pub test: String,
+    pub margin: f64,
+    /// |margin| ≥ 3.
+    pub decided: bool,
+    /// When not decided: how many times the averaged taps per level would bring the margin to
+    /// 3 errors, if the effect stayed as measured (errors fall as 1/√taps): (3/|margin|)².
+    pub taps_factor: Option<f64>,
+}
+
+/// The statistic of a claim made of `checks` under `test`; `None` without a check.
+fn decide(checks: Vec<Check>, test: &str) -> Option<Stat> {
+    let deciding = checks
+        .into_iter()
+        .min_by(|a, b| a.margin().total_cmp(&b.margin()))?;
+    let margin = deciding.margin();
+    let decided = margin.abs() >= 3.0;
+    Some(Stat {
+        deciding,
+        test: test.into(),
+        margin,
+        decided,
+        taps_factor: (!decided).then(|| (3.0 / margin.abs().max(1e-3)).powi(2)),
+    })
+}
+
+/// `decide`, attached to the claim just pushed.
+fn attach(out: &mut [Claim], checks: Vec<Check>, test: &str) {
+    if let Some(c) = out.last_mut() {
+        c.stat = decide(checks, test);
+    }
+}
+
+/// A check of `who`'s `effect ± error` against `threshold`.
+fn check(who: &str, measures: &str, effect: f64, error: f64, threshold: f64, above: bool) -> Check {
+    Check {
+        who: who.into(),
+        measures: measures.into(),
+        effect,
+        error,
+        threshold,
+        above,
+    }
 }
 
 #[derive(Clone, Debug, Serialize)]
 pub struct Summary {
     pub shapes: Vec<ShapeSummary>,
     pub claims: Vec<Claim>,
+    /// Runs with no level to summarise, and why (e.g. every tap on a pile too thin for φ).
+    pub left_out: Vec<String>,
 }
 
 fn z(a: &LevelRow, b: &LevelRow) -> f64 {
@@ -96,9 +190,14 @@ fn summarise(r: &RunData) -> Option<ShapeSummary> {
         && lowest.mean - min.mean > 2.0 * (lowest.sem_corr.hypot(min.sem_corr))
         && highest.mean - min.mean > 2.0 * (highest.sem_corr.hypot(min.sem_corr));
     let (mut pmin, mut pmax) = (f64::MAX, f64::MIN);
+    let (mut sem_at_min, mut sem_at_max) = (0.0, 0.0);
     for l in &levels {
-        pmin = pmin.min(l.mean);
-        pmax = pmax.max(l.mean);
+        if l.mean < pmin {
+            (pmin, sem_at_min) = (l.mean, l.sem_corr);
+        }
+        if l.mean > pmax {
+            (pmax, sem_at_max) = (l.mean, l.sem_corr);
+        }
     }
     // Branch agreement on shared Γ values.
     let down = r.branch(Branch::Down);
@@ -159,9 +258,13 @@ fn summarise(r: &RunData) -> Option<ShapeSummary> {
         levels: levels.len(),
         taps: r.taps.len(),
         unsettled_taps: r.taps.iter().filter(|t| !t.settled).count(),
+        thin_taps: r.taps.iter().filter(|t| t.settled && t.thin).count(),
         gamma_min: min.gamma,
         phi_min: min.mean,
         phi_min_sem: min.sem_corr,
+        phi_low_sem: lowest.sem_corr,
+        phi_high_sem: highest.sem_corr,
+        phi_range_sem: f64::hypot(sem_at_min, sem_at_max),
         interior_minimum: interior,
         gamma_low: lowest.gamma,
         phi_at_low_gamma: lowest.mean,
@@ -233,8 +336,24 @@ pub fn summarise_runs(runs: &[RunData]) -> Summary {
     let mut coarse: Vec<&RunData> = runs.iter().filter(|r| r.role == Role::Coarse).collect();
     coarse.sort_by_key(|r| sides_key(r.shape));
     let shapes: Vec<ShapeSummary> = coarse.iter().filter_map(|r| summarise(r)).collect();
+    let left_out = coarse
+        .iter()
+        .filter(|r| !shapes.iter().any(|s| s.run == r.name))
+        .map(|r| {
+            let thin = r.taps.iter().filter(|t| t.settled && t.thin).count();
+            format!(
+                "{}: no level with a measured φ ({} taps, {thin} on a pile too thin for the slab estimator)",
+                r.name,
+                r.taps.len()
+            )
+        })
+        .collect();
     let claims = check_claims(&shapes, runs);
-    Summary { shapes, claims }
+    Summary {
+        shapes,
+        claims,
+        left_out,
+    }
 }
 
 fn claim(claims: &mut Vec<Claim>, c: &str, verdict: &str, evidence: String) {
@@ -242,6 +361,7 @@ fn claim(claims: &mut Vec<Claim>, c: &str, verdict: &str, evidence: String) {
         claim: c.into(),
         verdict: verdict.into(),
         evidence,
+        stat: None,
     });
 }
 
@@ -332,6 +452,30 @@ fn claim_minimum(out: &mut Vec<Claim>, c: &Classes) {
                 list(&without)
             ),
         );
+        let checks = shapes
+            .iter()
+            .map(|s| {
+                let (end, e_end) = if s.phi_at_low_gamma <= s.phi_at_high_gamma {
+                    (s.phi_at_low_gamma, s.phi_low_sem)
+                } else {
+                    (s.phi_at_high_gamma, s.phi_high_sem)
+                };
+                let e = e_end.hypot(s.phi_min_sem);
+                check(
+                    &s.shape,
+                    "φ(lower end) − φ_min",
+                    end - s.phi_min,
+                    e,
+                    2.0 * e,
+                    true,
+                )
+            })
+            .collect();
+        attach(
+            out,
+            checks,
+            "per shape: the lower end of the Γ range more than 2 SEM above φ_min",
+        );
     }
 }
 
@@ -354,6 +498,19 @@ fn claim_gamma_min_shared(out: &mut Vec<Claim>, c: &Classes, step: f64) {
                     .collect::<Vec<_>>()
                     .join(", ")
             ),
+        );
+        let measures = "spread of Γ_min over shapes (error: the level spacing ΔΓ, a resolution)";
+        attach(
+            out,
+            vec![check(
+                "all shapes",
+                measures,
+                spread,
+                step,
+                2.0 * step,
+                false,
+            )],
+            "spread ≤ 2 ΔΓ",
         );
     } else {
         claim(
@@ -401,6 +558,25 @@ fn claim_branches_coincide(out: &mut Vec<Claim>, c: &Classes) {
                 .collect::<Vec<_>>()
                 .join("; "),
         );
+        let measures = "largest |φ_down − φ_up| over shared Γ, in combined SEM";
+        let checks = both
+            .iter()
+            .map(|s| {
+                check(
+                    &s.shape,
+                    measures,
+                    s.branch_max_z.unwrap_or(0.0),
+                    1.0,
+                    4.0,
+                    false,
+                )
+            })
+            .collect();
+        attach(
+            out,
+            checks,
+            "per shape: no level beyond 4 SEM (and ≥ 85% within 2)",
+        );
     }
 }
 
@@ -444,6 +620,35 @@ fn claim_tilers_near_one(out: &mut Vec<Claim>, c: &Classes) {
                 }
             ),
         );
+        let best = others
+            .iter()
+            .max_by(|a, b| a.phi_at_low_gamma.total_cmp(&b.phi_at_low_gamma));
+        let mut checks = Vec::new();
+        for t in tilers {
+            checks.push(check(
+                &t.shape,
+                "φ at the lowest Γ",
+                t.phi_at_low_gamma,
+                t.phi_low_sem,
+                0.90,
+                true,
+            ));
+            if let Some(o) = best {
+                checks.push(check(
+                    &format!("{} − {}", t.shape, o.shape),
+                    "φ(tiler) − φ(best non-tiler) at the lowest Γ",
+                    t.phi_at_low_gamma - o.phi_at_low_gamma,
+                    t.phi_low_sem.hypot(o.phi_low_sem),
+                    0.05,
+                    true,
+                ));
+            }
+        }
+        attach(
+            out,
+            checks,
+            "per tiler: φ(lowest Γ) > 0.90 and > best non-tiler + 0.05",
+        );
     }
 }
 
@@ -469,6 +674,24 @@ fn claim_like_disks(out: &mut Vec<Claim>, c: &Classes) {
                         .collect::<Vec<_>>()
                         .join(", ")
                 ),
+            );
+            let checks = others
+                .iter()
+                .map(|s| {
+                    check(
+                        &s.shape,
+                        "|φ − φ(disks)| at the lowest Γ",
+                        (s.phi_at_low_gamma - d.phi_at_low_gamma).abs(),
+                        s.phi_low_sem.hypot(d.phi_low_sem),
+                        0.03,
+                        false,
+                    )
+                })
+                .collect();
+            attach(
+                out,
+                checks,
+                "per non-tiler: |φ − φ(disks)| < 0.03 at the lowest Γ",
             );
         }
         _ => claim(
@@ -501,6 +724,25 @@ fn claim_phi_min_rises(out: &mut Vec<Claim>, c: &Classes) {
                 .collect::<Vec<_>>()
                 .join(", "),
         );
+        let checks = others
+            .windows(2)
+            .map(|w| {
+                let e = w[0].phi_min_sem.hypot(w[1].phi_min_sem);
+                check(
+                    &format!("{} → {}", w[0].shape, w[1].shape),
+                    "φ_min(next N) − φ_min(N)",
+                    w[1].phi_min - w[0].phi_min,
+                    e,
+                    -2.0 * e,
+                    true,
+                )
+            })
+            .collect();
+        attach(
+            out,
+            checks,
+            "per neighbouring pair: φ_min(next N) > φ_min(N) − 2 SEM",
+        );
         if !tilers.is_empty() {
             claim(
                 out,
@@ -519,6 +761,24 @@ fn claim_phi_min_rises(out: &mut Vec<Claim>, c: &Classes) {
                         .join(", "),
                     others.iter().map(|s| s.phi_min).fold(f64::MIN, f64::max)
                 ),
+            );
+            let mut checks = Vec::new();
+            for t in tilers {
+                for o in others {
+                    checks.push(check(
+                        &format!("{} − {}", t.shape, o.shape),
+                        "φ_min(tiler) − φ_min(non-tiler)",
+                        t.phi_min - o.phi_min,
+                        t.phi_min_sem.hypot(o.phi_min_sem),
+                        0.0,
+                        true,
+                    ));
+                }
+            }
+            attach(
+                out,
+                checks,
+                "per tiler and non-tiler: φ_min(tiler) > φ_min(non-tiler)",
             );
         }
     } else {
@@ -550,6 +810,24 @@ fn claim_disks_narrower(out: &mut Vec<Claim>, c: &Classes) {
                         .collect::<Vec<_>>()
                         .join(", ")
                 ),
+            );
+            let checks = polys
+                .iter()
+                .map(|s| {
+                    check(
+                        &s.shape,
+                        "φ range (polygon) − φ range (disks)",
+                        s.phi_range - d.phi_range,
+                        s.phi_range_sem.hypot(d.phi_range_sem),
+                        0.0,
+                        true,
+                    )
+                })
+                .collect();
+            attach(
+                out,
+                checks,
+                "per polygon: its φ range wider than the disks'",
             );
         }
         _ => claim(
@@ -592,6 +870,11 @@ fn claim_discontinuity(out: &mut Vec<Claim>, c: &Classes) {
                 .collect::<Vec<_>>()
                 .join("; "),
         );
+        attach(
+            out,
+            big.iter().map(|s| jump_check(s, true)).collect(),
+            "per shape N ≥ 13: the largest jump crosses 0.80–0.83 and exceeds 3 SEM",
+        );
         claim(
             out,
             "N ≥ 13: single taps with 0.80 < φ < 0.83 are common (only the means show the gap)",
@@ -607,6 +890,27 @@ fn claim_discontinuity(out: &mut Vec<Claim>, c: &Classes) {
                 .collect::<Vec<_>>()
                 .join("; "),
         );
+        let checks = big
+            .iter()
+            .map(|s| {
+                let (p, n) = (s.taps_in_gap, s.taps.max(1) as f64);
+                // The binomial error of a fraction (uncorrelated taps; a lower bound).
+                let e = (p * (1.0 - p) / n).sqrt().max(0.5 / n);
+                check(
+                    &s.shape,
+                    "fraction of settled taps with 0.80 < φ < 0.83",
+                    p,
+                    e,
+                    0.02,
+                    true,
+                )
+            })
+            .collect();
+        attach(
+            out,
+            checks,
+            "per shape N ≥ 13: at least 2% of settled taps in the band",
+        );
     }
     if let Some(d) = disk {
         claim(
@@ -619,8 +923,16 @@ fn claim_discontinuity(out: &mut Vec<Claim>, c: &Classes) {
             ),
             jump_text(d),
         );
+        attach(
+            out,
+            vec![jump_check(d, false)],
+            "the disks' largest jump does not both cross 0.80–0.83 and exceed 3 SEM",
+        );
     }
 }
+
+/// What the Δφ claims compare.
+const DPHI: &str = "Δφ(high Γ) − Δφ(low Γ) at equal φ";
 
 /// 10. The Δφ trends at equal φ on the two sides of φ_min.
 fn claim_dphi_trends(out: &mut Vec<Claim>, c: &Classes) {
@@ -677,6 +989,29 @@ fn claim_dphi_trends(out: &mut Vec<Claim>, c: &Classes) {
                 .collect::<Vec<_>>()
                 .join("; "),
         );
+        let checks = ss
+            .iter()
+            .filter_map(|s| Some((s, trend(s)?)))
+            .map(|(s, (m, e))| match want {
+                1 => check(&s.shape, DPHI, m, e, 0.0, true),
+                _ => {
+                    let e = e.max(1e-4);
+                    check(
+                        &s.shape,
+                        "|Δφ(high Γ) − Δφ(low Γ)|",
+                        m.abs(),
+                        e,
+                        2.0 * e,
+                        false,
+                    )
+                }
+            })
+            .collect();
+        let test = match want {
+            1 => "per shape: Δφ(high Γ) − Δφ(low Γ) > 0",
+            _ => "per shape: |Δφ(high Γ) − Δφ(low Γ)| within 2 errors",
+        };
+        attach(out, checks, test);
     }
     let rest: Vec<&ShapeSummary> = shapes
         .iter()
@@ -711,7 +1046,30 @@ fn claim_dphi_trends(out: &mut Vec<Claim>, c: &Classes) {
                 .collect::<Vec<_>>()
                 .join("; "),
         );
+        let checks = measured
+            .iter()
+            .filter_map(|s| Some((s, trend(s)?)))
+            .map(|(s, (m, e))| check(&s.shape, DPHI, m, e, 0.0, false))
+            .collect();
+        attach(out, checks, "per shape: Δφ(high Γ) − Δφ(low Γ) < 0");
     }
+}
+
+/// The largest jump of `s` as a check against 3 SEM (a jump that does not cross the band
+/// counts as 0): `above` for "there is a discontinuity", not for "there is none".
+fn jump_check(s: &ShapeSummary, above: bool) -> Check {
+    let z = s
+        .largest_jump
+        .as_ref()
+        .map_or(0.0, |j| if j.spans_gap { j.z } else { 0.0 });
+    check(
+        &s.shape,
+        "largest jump in mean φ between neighbouring levels across 0.80–0.83, in SEM",
+        z,
+        1.0,
+        3.0,
+        above,
+    )
 }
 
 fn jump_text(s: &ShapeSummary) -> String {
@@ -761,7 +1119,7 @@ pub fn to_markdown(s: &Summary, title: &str) -> String {
     let mut m = format!("# {title}\n\n");
     m.push_str("Measured from the run directories; every verdict below is computed from the data in this directory, not assumed.\n\n");
     m.push_str("SEM is the standard error of a level's mean φ corrected for the correlation between successive taps: std·√(2τ/n), τ the integrated autocorrelation time of the level's averaged taps (`tau_phi` in levels.csv; 1/2 for independent taps, when this is std/√n). The figures' error bars are the plain std/√n.\n\n");
-    m.push_str("## Per shape\n\n| shape | levels | taps (unsettled) | Γ_min | φ_min ± SEM | φ at lowest Γ | φ at highest Γ | φ range | branches: within 2 SEM / max | largest jump | taps in 0.80–0.83 | Δφ high − low |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    m.push_str("## Per shape\n\n| shape | levels | taps (unsettled; thin) | Γ_min | φ_min ± SEM | φ at lowest Γ | φ at highest Γ | φ range | branches: within 2 SEM / max | largest jump | taps in 0.80–0.83 | Δφ high − low |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for x in &s.shapes {
         let br = match (x.branch_within_2sem, x.branch_max_z) {
             (Some(w), Some(z)) => format!("{:.0}% / {z:.1}", 100.0 * w),
@@ -779,11 +1137,16 @@ pub fn to_markdown(s: &Summary, title: &str) -> String {
         };
         let _ = writeln!(
             m,
-            "| {} | {} | {} ({}) | {:.2} | {:.4} ± {:.4} | {:.4} (Γ {:.2}) | {:.4} (Γ {:.2}) | {:.4} | {} | {} | {:.1}% | {} |",
+            "| {} | {} | {} ({}{}) | {:.2} | {:.4} ± {:.4} | {:.4} (Γ {:.2}) | {:.4} (Γ {:.2}) | {:.4} | {} | {} | {:.1}% | {} |",
             x.shape,
             x.levels,
             x.taps,
             x.unsettled_taps,
+            if x.thin_taps > 0 {
+                format!("; {} thin", x.thin_taps)
+            } else {
+                String::new()
+            },
             x.gamma_min,
             x.phi_min,
             x.phi_min_sem,
@@ -798,11 +1161,38 @@ pub fn to_markdown(s: &Summary, title: &str) -> String {
             dphi
         );
     }
-    m.push_str(
-        "\n## The paper's claims, checked\n\n| claim | verdict | evidence |\n|---|---|---|\n",
-    );
+    if !s.left_out.is_empty() {
+        m.push_str("\nLeft out (φ is not measured on a pile whose slab is lower than two particle diameters):\n\n");
+        for l in &s.left_out {
+            let _ = writeln!(m, "- {l}");
+        }
+    }
+    m.push_str("\n## The paper's claims, checked\n\nEach claim is a set of comparisons (the test); the deciding one is the weakest pass when all pass, the strongest failure otherwise. Its margin is (effect − threshold)/error, positive when the claim holds: a verdict is **decided** at a margin of 3 errors or more, otherwise it is underpowered and the table says how many times the averaged taps per level would decide it (errors fall as 1/√taps, the effect as measured).\n\n| claim | verdict | deciding comparison: effect ± error (threshold) | margin | power | test | evidence |\n|---|---|---|---|---|---|---|\n");
     for c in &s.claims {
-        let _ = writeln!(m, "| {} | **{}** | {} |", c.claim, c.verdict, c.evidence);
+        let (cmp, margin, power, test) = match &c.stat {
+            Some(st) => {
+                let d = &st.deciding;
+                (
+                    format!(
+                        "{}: {} = {:.4} ± {:.4} ({:.4})",
+                        d.who, d.measures, d.effect, d.error, d.threshold
+                    ),
+                    format!("{:+.1}", st.margin),
+                    match st.taps_factor {
+                        None => "decided".to_string(),
+                        Some(k) if k > 100.0 => "underpowered: > 100× the taps".to_string(),
+                        Some(k) => format!("underpowered: ≈ {k:.1}× the taps"),
+                    },
+                    st.test.clone(),
+                )
+            }
+            None => ("—".into(), "—".into(), "—".into(), "—".into()),
+        };
+        let _ = writeln!(
+            m,
+            "| {} | **{}** | {cmp} | {margin} | {power} | {test} | {} |",
+            c.claim, c.verdict, c.evidence
+        );
     }
     m
 }
@@ -821,9 +1211,13 @@ mod tests {
             levels: 10,
             taps: 100,
             unsettled_taps: 0,
+            thin_taps: 0,
             gamma_min: 4.0,
             phi_min: 0.75,
             phi_min_sem: 0.002,
+            phi_low_sem: 0.002,
+            phi_high_sem: 0.002,
+            phi_range_sem: 0.003,
             interior_minimum: true,
             gamma_low: 1.0,
             phi_at_low_gamma: 0.84,
@@ -922,6 +1316,65 @@ mod tests {
         s[1].phi_at_low_gamma = 0.91;
         assert_eq!(verdicts(&s, claim_tilers_near_one), [NO], "not 0.05 above");
         assert_eq!(verdicts(&s[1..], claim_tilers_near_one), [NT]);
+    }
+
+    /// The statistic: the deciding comparison is the weakest pass or the strongest failure,
+    /// its margin (effect − threshold)/error, decided at 3, with the taps that would decide it.
+    #[test]
+    fn each_verdict_carries_its_deciding_comparison_and_power() {
+        let stat = |s: &[ShapeSummary]| {
+            let mut out = Vec::new();
+            claim_tilers_near_one(&mut out, &Classes::of(s));
+            out[0].stat.clone().unwrap()
+        };
+        let mut s = vec![shape(Some(4)), shape(Some(6)), shape(Some(5))];
+        (
+            s[0].phi_at_low_gamma,
+            s[1].phi_at_low_gamma,
+            s[2].phi_at_low_gamma,
+        ) = (0.93, 0.91, 0.80);
+        // Both tilers pass; squares by 0.03 = 15 errors, hexagons by 0.01 = 5: hexagons decide.
+        let st = stat(&s);
+        assert_eq!(st.deciding.who, "N = 6");
+        assert!((st.margin - 5.0).abs() < 1e-9 && st.decided && st.taps_factor.is_none());
+        // Hexagons 0.001 below 0.90: a failure by half an error, not decided; (3/0.5)² = 36×.
+        s[1].phi_at_low_gamma = 0.899;
+        let st = stat(&s);
+        assert_eq!(st.deciding.who, "N = 6");
+        assert!((st.margin + 0.5).abs() < 1e-9 && !st.decided);
+        assert!((st.taps_factor.unwrap() - 36.0).abs() < 1e-6);
+        // A clear failure of one decides against the claim whatever the others do.
+        s[1].phi_at_low_gamma = 0.85;
+        let st = stat(&s);
+        assert!(st.margin <= -3.0 && st.decided, "{st:?}");
+        // Not tested: no statistic.
+        let mut out = Vec::new();
+        claim_tilers_near_one(&mut out, &Classes::of(&s[2..]));
+        assert!(out[0].stat.is_none());
+        // Every claim with data carries one, and the table shows it.
+        let all = vec![
+            shape(Some(3)),
+            shape(Some(4)),
+            shape(Some(5)),
+            shape(Some(14)),
+            shape(None),
+        ];
+        let claims = check_claims(&all, &[]);
+        for c in claims.iter().filter(|c| c.verdict != NT) {
+            assert!(c.stat.is_some(), "{}: no statistic", c.claim);
+        }
+        let md = to_markdown(
+            &Summary {
+                shapes: all,
+                claims,
+                left_out: vec![],
+            },
+            "t",
+        );
+        assert!(
+            md.contains("| margin | power | test |") && md.contains("decided"),
+            "{md}"
+        );
     }
 
     #[test]

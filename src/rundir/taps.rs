@@ -2,9 +2,15 @@
 //! reads it. Columns (the header names them; readers find columns by name, so a column added
 //! later does not break an old reader, and a missing one is named in the error):
 //!
-//! `tap,gamma,branch,level,phi,phi_area,height,steps,settled,hash`
+//! `tap,gamma,branch,level,phi,phi_area,height,steps,settled,hash,thin,sigma_xx,sigma_xy,sigma_yy`
 //!
-//! Values are printed with fixed decimals (Γ 4, φ and φ_area 10, H 6); statistics are computed
+//! `thin`: the pile was too low for the slab estimator (`measure::PackingFraction`); its φ is
+//! written but left out of the level's statistics. `sigma_*`: the mean stress in the slab,
+//! the force moment tensor per unit area (`measure::slab_stress`; `sigma_xy` the symmetric
+//! part, (Σ_xy + Σ_yx)/2). These four are absent in run directories written before they
+//! were recorded (read as not thin, no stress).
+//!
+//! Values are printed with fixed decimals (Γ 4, φ and φ_area 10, H 6, σ 8); statistics are computed
 //! from the printed values read back, so a resumed run writes the same bytes as an
 //! uninterrupted one.
 #![allow(clippy::float_arithmetic)]
@@ -17,12 +23,15 @@ use std::fs::{File, OpenOptions};
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 
-pub const TAPS_HEADER: &str = "tap,gamma,branch,level,phi,phi_area,height,steps,settled,hash";
+pub const TAPS_HEADER: &str =
+    "tap,gamma,branch,level,phi,phi_area,height,steps,settled,hash,thin,sigma_xx,sigma_xy,sigma_yy";
 
 /// The columns every taps.csv has, in the order this version writes them.
 const COLUMNS: [&str; 10] = [
     "tap", "gamma", "branch", "level", "phi", "phi_area", "height", "steps", "settled", "hash",
 ];
+/// The columns added later (all or none), written after [`COLUMNS`].
+const ADDED: [&str; 4] = ["thin", "sigma_xx", "sigma_xy", "sigma_yy"];
 
 /// One row of taps.csv.
 #[derive(Clone, Debug, PartialEq)]
@@ -37,6 +46,10 @@ pub struct TapRow {
     pub steps: u64,
     pub settled: bool,
     pub hash: String,
+    /// The pile was too low for φ (false in files written before this was recorded).
+    pub thin: bool,
+    /// σ_xx, σ_xy, σ_yy in the slab (None in files written before they were recorded).
+    pub sigma: Option<[f64; 3]>,
     /// The row as written (without its newline).
     pub line: String,
 }
@@ -56,8 +69,13 @@ impl TapRow {
         let (height_s, height) = printed(r.packing.height, 6);
         let gamma_s = format_gamma(r.gamma);
         let hash = r.hash.to_string();
+        let st = &r.stress;
+        let (xx_s, xx) = printed(st.xx, 8);
+        let (xy_s, xy) = printed(0.5 * (st.xy + st.yx), 8);
+        let (yy_s, yy) = printed(st.yy, 8);
+        let thin = r.packing.thin;
         let line = format!(
-            "{},{gamma_s},{},{},{phi_s},{area_s},{height_s},{},{},{hash}",
+            "{},{gamma_s},{},{},{phi_s},{area_s},{height_s},{},{},{hash},{thin},{xx_s},{xy_s},{yy_s}",
             r.tap, r.branch, r.level, r.steps, r.settled
         );
         TapRow {
@@ -71,6 +89,8 @@ impl TapRow {
             steps: r.steps,
             settled: r.settled,
             hash,
+            thin,
+            sigma: Some([xx, xy, yy]),
             line,
         }
     }
@@ -79,6 +99,7 @@ impl TapRow {
     pub fn field(&self, column: &str) -> &str {
         COLUMNS
             .iter()
+            .chain(ADDED.iter())
             .position(|c| *c == column)
             .and_then(|k| self.line.split(',').nth(k))
             .unwrap_or("")
@@ -86,7 +107,7 @@ impl TapRow {
 }
 
 /// Where each column is in a file's rows, from its header.
-struct Layout([usize; COLUMNS.len()]);
+struct Layout([usize; COLUMNS.len()], Option<[usize; ADDED.len()]>);
 
 impl Layout {
     fn of(header: &str, path: &Path) -> Result<Layout, RunError> {
@@ -100,12 +121,23 @@ impl Layout {
                 ))
             })?;
         }
-        Ok(Layout(idx))
+        let added: Option<Vec<usize>> = ADDED
+            .iter()
+            .map(|want| names.iter().position(|n| n == want))
+            .collect();
+        Ok(Layout(idx, added.map(|v| [v[0], v[1], v[2], v[3]])))
     }
 
     fn parse(&self, line: &str) -> Option<TapRow> {
         let f: Vec<&str> = line.split(',').collect();
         let get = |k: usize| f.get(self.0[k]).copied();
+        let (thin, sigma) = match self.1 {
+            Some(a) => {
+                let v = |k: usize| f.get(a[k])?.parse::<f64>().ok();
+                (f.get(a[0])?.parse().ok()?, Some([v(1)?, v(2)?, v(3)?]))
+            }
+            None => (false, None),
+        };
         Some(TapRow {
             tap: get(0)?.parse().ok()?,
             gamma: get(1)?.parse().ok()?,
@@ -117,6 +149,8 @@ impl Layout {
             steps: get(7)?.parse().ok()?,
             settled: get(8)?.parse().ok()?,
             hash: get(9)?.to_string(),
+            thin,
+            sigma,
             line: line.to_string(),
         })
     }
@@ -227,7 +261,7 @@ mod tests {
         d
     }
 
-    const ROW: &str = "1,4.0000,down,0,0.7812345678,0.7798765432,51.234567,812,true,0123456789abcdef0123456789abcdef";
+    const ROW: &str = "1,4.0000,down,0,0.7812345678,0.7798765432,51.234567,812,true,0123456789abcdef0123456789abcdef,false,1.50000000,0.01000000,2.50000000";
 
     #[test]
     fn rows_are_read_by_column_name_whatever_the_order_or_extra_columns() {
@@ -238,6 +272,24 @@ mod tests {
         assert_eq!(plain[0].phi, 0.7812345678);
         assert_eq!(plain[0].steps, 812);
         assert_eq!(plain[0].field("height"), "51.234567");
+        assert_eq!(plain[0].field("sigma_yy"), "2.50000000");
+        assert_eq!(
+            (plain[0].thin, plain[0].sigma),
+            (false, Some([1.5, 0.01, 2.5]))
+        );
+        // A file written before thin and σ were recorded: the first ten columns.
+        let old_header: Vec<&str> = TAPS_HEADER.split(',').take(10).collect();
+        let old_row: Vec<&str> = ROW.split(',').take(10).collect();
+        std::fs::write(
+            d.join(TAPS_FILE),
+            format!("{}\n{}\n", old_header.join(","), old_row.join(",")),
+        )
+        .unwrap();
+        let old = read(&d).unwrap();
+        assert_eq!(
+            (old[0].thin, old[0].sigma, old[0].phi),
+            (false, None, plain[0].phi)
+        );
         // The same row with the columns reversed and a column this version does not know.
         let names: Vec<&str> = TAPS_HEADER.split(',').rev().collect();
         let values: Vec<&str> = ROW.split(',').rev().collect();

@@ -66,7 +66,7 @@ for run in n03 n04 n05 disk; do
         n=$((n + 1))
     done
 done
-for f in fig1.csv fig2.csv fig3.csv fig4.csv fig5.csv; do
+for f in fig1.csv fig2.csv fig3.csv fig4.csv fig5.csv fig6.csv; do
     cmp -s "$WORK/sweep/figures/$f" "$WORK/local/figures/$f" || fail "figures/$f differs from the local reproduce"
     n=$((n + 1))
 done
