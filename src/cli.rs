@@ -175,15 +175,34 @@ struct SweepArgs {
     /// Override the number of particles of every run.
     #[arg(long)]
     particles: Option<i64>,
+    /// Run every run with this contact solver instead of the preset's: box2d_2x (the paper's)
+    /// or soft_step (Box2D v3's, with its speculative margin 0.02). Use another --out.
+    #[arg(long)]
+    solver: Option<String>,
 }
 
 impl SweepArgs {
-    /// `--shapes`, or the preset's shapes.
-    fn shapes(&self, preset: &str) -> Result<Vec<crate::scene::ShapeSpec>, String> {
-        use crate::reproduce::{default_shapes, parse_shapes};
-        Ok(match self.shapes.as_deref() {
+    /// What the flags choose of `preset`'s sweep (`--shapes` or the preset's shapes, …).
+    fn choice(&self, preset: &str) -> Result<crate::reproduce::SweepChoice, String> {
+        use crate::reproduce::{SweepChoice, default_shapes, parse_shapes};
+        let shapes = match self.shapes.as_deref() {
             Some(s) => parse_shapes(s)?,
             None => default_shapes(preset)?,
+        };
+        let solver = match self.solver.as_deref() {
+            None => None,
+            Some(s) => Some(crate::config::SolverKind::parse(s).ok_or_else(|| {
+                format!(
+                    "--solver {s:?} is not a solver (allowed: {})",
+                    crate::config::SOLVER_KINDS_ALLOWED
+                )
+            })?),
+        };
+        Ok(SweepChoice {
+            shapes,
+            realizations: self.realizations,
+            particles: self.particles,
+            solver,
         })
     }
 }
@@ -519,7 +538,7 @@ fn slurm_command(a: SlurmArgs) -> i32 {
     if let Err(e) = crate::scene::preset_text(&a.preset) {
         return fail(EXIT_USAGE, e);
     }
-    let shapes = match a.sweep.shapes(&a.preset) {
+    let sweep = match a.sweep.choice(&a.preset) {
         Ok(s) => s,
         Err(e) => return fail(EXIT_USAGE, e),
     };
@@ -556,9 +575,7 @@ fn slurm_command(a: SlurmArgs) -> i32 {
     };
     let o = SlurmOptions {
         preset: a.preset.clone(),
-        shapes,
-        realizations: a.sweep.realizations,
-        particles: a.sweep.particles,
+        sweep,
         partition: a.partition.clone(),
         account: a.account.clone(),
         time,
@@ -605,7 +622,7 @@ fn reproduce_command(a: ReproduceArgs) -> i32 {
     if let Err(e) = crate::scene::preset_text(&a.preset) {
         return fail(EXIT_USAGE, e);
     }
-    let shapes = match a.sweep.shapes(&a.preset) {
+    let sweep = match a.sweep.choice(&a.preset) {
         Ok(s) => s,
         Err(e) => return fail(EXIT_USAGE, e),
     };
@@ -618,7 +635,7 @@ fn reproduce_command(a: ReproduceArgs) -> i32 {
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs").join(&a.preset));
     if a.estimate {
-        return estimate_command(&a, &shapes, &out, workers);
+        return estimate_command(&a, &sweep, &out, workers);
     }
     let opts = RunOptions {
         quiet: a.quiet,
@@ -626,15 +643,7 @@ fn reproduce_command(a: ReproduceArgs) -> i32 {
         ..Default::default()
     };
     let started = std::time::Instant::now();
-    match reproduce(
-        &a.preset,
-        &shapes,
-        a.sweep.realizations,
-        a.sweep.particles,
-        &out,
-        workers,
-        &opts,
-    ) {
+    match reproduce(&a.preset, &sweep, &out, workers, &opts) {
         Ok(ReproduceEnd::Done { figures }) => {
             say!(
                 "done in {:.0} s: {} figure files in {}, summary in {}",
@@ -665,7 +674,7 @@ fn reproduce_command(a: ReproduceArgs) -> i32 {
 /// `reproduce --estimate`: time taps of every planned run with each solver; write nothing.
 fn estimate_command(
     a: &ReproduceArgs,
-    shapes: &[crate::scene::ShapeSpec],
+    sweep: &crate::reproduce::SweepChoice,
     out: &std::path::Path,
     workers: usize,
 ) -> i32 {
@@ -678,13 +687,7 @@ fn estimate_command(
             return fail(EXIT_USAGE, format!("{flag} {v}: allowed: 1 to 100"));
         }
     }
-    let jobs = match crate::reproduce::plan(
-        &a.preset,
-        shapes,
-        a.sweep.realizations,
-        a.sweep.particles,
-        out,
-    ) {
+    let jobs = match crate::reproduce::plan(&a.preset, sweep, out) {
         Ok(j) => j,
         Err(e) => return fail(EXIT_USAGE, e),
     };

@@ -65,13 +65,9 @@ impl SolverChoice {
     }
 
     fn apply(&self, scene: &mut Scene) {
-        if self.name != scene.solver.kind.name() {
-            scene.solver.kind =
-                crate::config::SolverKind::parse(self.name).expect("a name of SOLVER_KINDS");
-            if self.name == SOLVER_KINDS[1] {
-                scene.solver.contact_margin = scene.solver.contact_margin.max(0.02);
-            }
-        }
+        scene.use_solver(
+            crate::config::SolverKind::parse(self.name).expect("a name of SOLVER_KINDS"),
+        );
     }
 }
 

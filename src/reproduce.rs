@@ -14,6 +14,7 @@
 //! DIR/summary.md, .json   the paper's claims checked against the data
 //! ```
 
+use crate::config::SolverKind;
 use crate::report::{self, figures, summary};
 use crate::run::{RunEnd, RunOptions};
 use crate::rundir::RunError;
@@ -121,18 +122,40 @@ fn slug(spec: &ShapeSpec) -> String {
     }
 }
 
-/// The sweep for a preset: the coarse runs of `shapes`, and `realizations` fine N = 14 runs,
-/// each with `particles` particles if given (the preset's otherwise).
-pub fn plan(
-    preset: &str,
-    shapes: &[ShapeSpec],
-    realizations: u32,
-    particles: Option<i64>,
-    out: &Path,
-) -> Result<Vec<Job>, String> {
-    let base = Scene::preset(preset)
+/// What the command line chooses of a preset's sweep: the coarse runs' shapes, the number of
+/// N = 14 fine realizations, and optionally every run's particle count and contact solver.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SweepChoice {
+    pub shapes: Vec<ShapeSpec>,
+    pub realizations: u32,
+    pub particles: Option<i64>,
+    /// Every run under this solver instead of the preset's (`Scene::use_solver`).
+    pub solver: Option<SolverKind>,
+}
+
+impl SweepChoice {
+    /// The preset's own sweep with `realizations` fine N = 14 runs.
+    pub fn preset(preset: &str, realizations: u32) -> Result<SweepChoice, String> {
+        Ok(SweepChoice {
+            shapes: default_shapes(preset)?,
+            realizations,
+            particles: None,
+            solver: None,
+        })
+    }
+}
+
+/// The sweep for a preset: the coarse runs of `choice.shapes`, `choice.realizations` fine
+/// N = 14 runs, the sweep plan's other fine runs and its anneals, each with the chosen particle
+/// count and solver if given (the preset's otherwise).
+pub fn plan(preset: &str, choice: &SweepChoice, out: &Path) -> Result<Vec<Job>, String> {
+    let (shapes, realizations, particles) = (&choice.shapes, choice.realizations, choice.particles);
+    let mut base = Scene::preset(preset)
         .map_err(|e| e.to_string())?
         .into_scene();
+    if let Some(kind) = choice.solver {
+        base.use_solver(kind);
+    }
     let sweep = sweep_plan(preset)?;
     // Each run's scene is checked once, after --particles (which names itself in the error).
     let check = |mut s: Scene, run: String| match particles {
@@ -280,14 +303,13 @@ pub enum ReproduceEnd {
 /// summary.
 pub fn reproduce(
     preset: &str,
-    shapes: &[ShapeSpec],
-    realizations: u32,
-    particles: Option<i64>,
+    choice: &SweepChoice,
     out: &Path,
     workers: usize,
     opts: &RunOptions,
 ) -> Result<ReproduceEnd, RunError> {
-    let jobs = plan(preset, shapes, realizations, particles, out).map_err(RunError::Input)?;
+    let shapes = &choice.shapes;
+    let jobs = plan(preset, choice, out).map_err(RunError::Input)?;
     check_existing(preset, &jobs, out).map_err(RunError::Input)?;
     Manifest::of(preset, &jobs)
         .write(out)
@@ -295,10 +317,21 @@ pub fn reproduce(
     if !opts.quiet {
         let plural =
             |n: usize, one: &str, many: &str| format!("{n} {}", if n == 1 { one } else { many });
+        let count = |f: fn(&Role) -> bool| jobs.iter().filter(|j| f(&j.role)).count();
+        let fine = count(|r| matches!(r, Role::Fine(_)));
+        let anneal = count(|r| *r == Role::Anneal);
         eprintln!(
-            "reproduce --preset {preset}: {} + {}, {}, into {}",
+            "reproduce --preset {preset}: {} + {}{}, {} taps, {}, into {}",
             plural(shapes.len(), "shape", "shapes"),
-            plural(realizations as usize, "fine N = 14 run", "fine N = 14 runs"),
+            plural(fine, "fine run", "fine runs"),
+            if anneal > 0 {
+                format!(" + {}", plural(anneal, "anneal", "anneals"))
+            } else {
+                String::new()
+            },
+            jobs.iter()
+                .map(|j| j.scene.schedule().total_taps())
+                .sum::<u64>(),
             plural(workers, "worker", "workers"),
             out.display()
         );
@@ -353,8 +386,8 @@ mod tests {
     /// Every job of a preset's default sweep (2 fine realizations): name and the config hash
     /// of its scene, so any change of what a preset's sweep runs shows here.
     fn digest(preset: &str) -> String {
-        let shapes = default_shapes(preset).unwrap();
-        let jobs = plan(preset, &shapes, 2, None, Path::new("/x")).unwrap();
+        let choice = SweepChoice::preset(preset, 2).unwrap();
+        let jobs = plan(preset, &choice, Path::new("/x")).unwrap();
         let mut text = String::new();
         for j in &jobs {
             text.push_str(&format!(
@@ -376,15 +409,42 @@ mod tests {
         assert!(e.contains("paper, quick, survey, tiny"), "{e}");
     }
 
+    /// `--solver`: every run of the plan under the other solver, set up as `use_solver` does.
+    #[test]
+    fn a_chosen_solver_replaces_the_presets_in_every_run() {
+        let mut c = SweepChoice::preset("survey", 2).unwrap();
+        c.solver = Some(SolverKind::Box2d2x);
+        let jobs = plan("survey", &c, Path::new("/x")).unwrap();
+        assert_eq!(jobs.len(), 28);
+        for j in &jobs {
+            assert_eq!(
+                j.scene.solver.solver_kind(),
+                SolverKind::Box2d2x,
+                "{}",
+                j.name
+            );
+            assert_eq!(j.scene.solver.contact_margin, 0.0, "{}", j.name);
+        }
+        let mut c = SweepChoice::preset("quick", 1).unwrap();
+        c.solver = Some(SolverKind::SoftStep);
+        for j in plan("quick", &c, Path::new("/x")).unwrap() {
+            assert_eq!(
+                j.scene.solver.solver_kind(),
+                SolverKind::SoftStep,
+                "{}",
+                j.name
+            );
+            assert_eq!(j.scene.solver.contact_margin, 0.02, "{}", j.name);
+        }
+    }
+
     /// The survey's plan: 19 coarse runs (both branches for N ≤ 12 and disks, the decreasing
     /// half for N ≥ 13), the fine runs (N = 14 twice, N = 12, 13, 16, 20 once), three anneals.
     #[test]
     fn the_survey_plans_every_sample_the_transition_and_the_anneals() {
         let jobs = plan(
             "survey",
-            &default_shapes("survey").unwrap(),
-            2,
-            None,
+            &SweepChoice::preset("survey", 2).unwrap(),
             Path::new("/x"),
         )
         .unwrap();

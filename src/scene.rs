@@ -448,6 +448,26 @@ impl Scene {
         self.particles.shape.kind()
     }
 
+    /// The same scene under another contact solver, set up as polytap recommends it: the soft
+    /// step with Box2D v3's speculative distance (contact margin at least 0.02, its knobs at
+    /// their defaults unless given); Box2D 2.x as the paper's (no speculative margin, no
+    /// soft-step knobs). Unchanged if `kind` is the scene's solver already.
+    pub fn use_solver(&mut self, kind: SolverKind) {
+        let s = &mut self.solver;
+        if s.solver_kind() == kind {
+            return;
+        }
+        s.kind = kind;
+        match kind {
+            SolverKind::SoftStep => s.contact_margin = s.contact_margin.max(0.02),
+            SolverKind::Box2d2x => {
+                s.contact_margin = 0.0;
+                (s.substeps, s.contact_hertz, s.damping_ratio) = (None, None, None);
+                (s.contact_speed, s.push_out_slop) = (None, None);
+            }
+        }
+    }
+
     /// Check every value (the ranges of [`crate::ranges::RANGES`], then the rules that relate
     /// two values); the error names the key and says what is allowed.
     pub fn check(self) -> Result<ValidScene, SceneError> {

@@ -24,7 +24,6 @@
 
 use crate::reproduce::{self, plan};
 use crate::rundir::{self, RunError, RunStatus};
-use crate::scene::ShapeSpec;
 use crate::sweep::Job;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -35,9 +34,7 @@ use std::time::Duration;
 #[derive(Clone, Debug)]
 pub struct SlurmOptions {
     pub preset: String,
-    pub shapes: Vec<ShapeSpec>,
-    pub realizations: u32,
-    pub particles: Option<i64>,
+    pub sweep: crate::reproduce::SweepChoice,
     pub partition: Option<String>,
     pub account: Option<String>,
     /// Slurm's --time per task.
@@ -103,7 +100,7 @@ fn q(p: &Path) -> String {
 /// The jobs of the sweep (with the particle override applied).
 pub fn jobs(o: &SlurmOptions, out: &Path) -> Result<Vec<Job>, String> {
     let out = &std::path::absolute(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    plan(&o.preset, &o.shapes, o.realizations, o.particles, out)
+    plan(&o.preset, &o.sweep, out)
 }
 
 /// Write the sweep's files into `out` (see the module docs); the array size.

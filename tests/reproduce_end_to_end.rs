@@ -213,6 +213,10 @@ fn bad_reproduce_arguments_exit_2() {
         (vec!["reproduce", "--shapes", "2"], "--shapes"),
         (vec!["reproduce", "--jobs", "0"], "--jobs"),
         (
+            vec!["reproduce", "--solver", "pgs"],
+            "--solver \"pgs\" is not a solver",
+        ),
+        (
             vec!["reproduce", "--estimate", "--estimate-taps", "0"],
             "--estimate-taps",
         ),

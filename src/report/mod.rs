@@ -6,6 +6,7 @@
 //! Vera licence), so figures render the same on a machine with no fonts installed.
 #![allow(clippy::float_arithmetic)]
 
+pub mod anneal;
 pub mod figures;
 pub mod pile;
 pub mod summary;

@@ -3,6 +3,7 @@
 //! of φ_min), then each claim of the paper (`../shared/DESIGN.md` §1) checked against them,
 //! with the verdict written as measured. Written as `summary.md` and `summary.json`.
 
+use super::anneal::{self, AnnealSummary};
 use super::{LevelRow, Role, RunData, shape_label, sides_key};
 use crate::protocol::schedule::Branch;
 use crate::shape::ShapeKind;
@@ -160,6 +161,10 @@ fn check(who: &str, measures: &str, effect: f64, error: f64, threshold: f64, abo
 #[derive(Clone, Debug, Serialize)]
 pub struct Summary {
     pub shapes: Vec<ShapeSummary>,
+    /// The fine runs (Fig. 4's N = 14 and a preset's other transition runs).
+    pub fine: Vec<FineSummary>,
+    /// The slow anneals.
+    pub anneals: Vec<AnnealSummary>,
     pub claims: Vec<Claim>,
     /// Runs with no level to summarise, and why (e.g. every tap on a pile too thin for φ).
     pub left_out: Vec<String>,
@@ -219,28 +224,16 @@ fn summarise(r: &RunData) -> Option<ShapeSummary> {
         (Some(m.1), Some(m.0), Some(within))
     };
     // Largest jump between neighbouring levels of a branch (ordered by Γ).
-    let mut largest: Option<Jump> = None;
-    for (b, rows) in [(Branch::Down, &down), (Branch::Up, &up)] {
-        let mut v: Vec<&&LevelRow> = rows.iter().collect();
-        v.sort_by(|a, b| a.gamma.total_cmp(&b.gamma));
-        for w in v.windows(2) {
-            let (a, c) = (*w[0], *w[1]);
-            let size = (c.mean - a.mean).abs();
-            if largest.as_ref().is_none_or(|j| size > j.size) {
-                let (lo, hi) = (a.mean.min(c.mean), a.mean.max(c.mean));
-                largest = Some(Jump {
-                    branch: b.name().into(),
-                    from_gamma: a.gamma,
-                    to_gamma: c.gamma,
-                    from_phi: a.mean,
-                    to_phi: c.mean,
-                    size,
-                    z: z(a, c),
-                    spans_gap: lo <= 0.805 && hi >= 0.825,
-                });
-            }
-        }
-    }
+    let largest = [
+        largest_jump(&down, Branch::Down),
+        largest_jump(&up, Branch::Up),
+    ]
+    .into_iter()
+    .flatten()
+    .fold(None, |best: Option<Jump>, j| match best {
+        Some(b) if b.size >= j.size => Some(b),
+        _ => Some(j),
+    });
     let settled: Vec<f64> = r.taps.iter().filter(|t| t.settled).map(|t| t.phi).collect();
     let in_gap = if settled.is_empty() {
         0.0
@@ -283,6 +276,64 @@ fn summarise(r: &RunData) -> Option<ShapeSummary> {
 }
 
 /// Prefer the decreasing branch when two levels share a Γ.
+/// The largest change of mean φ between neighbouring levels (ordered by Γ) of one branch.
+fn largest_jump(rows: &[&LevelRow], b: Branch) -> Option<Jump> {
+    let mut v: Vec<&LevelRow> = rows.to_vec();
+    v.sort_by(|a, b| a.gamma.total_cmp(&b.gamma));
+    let mut largest: Option<Jump> = None;
+    for w in v.windows(2) {
+        let (a, c) = (w[0], w[1]);
+        let size = (c.mean - a.mean).abs();
+        if largest.as_ref().is_none_or(|j| size > j.size) {
+            let (lo, hi) = (a.mean.min(c.mean), a.mean.max(c.mean));
+            largest = Some(Jump {
+                branch: b.name().into(),
+                from_gamma: a.gamma,
+                to_gamma: c.gamma,
+                from_phi: a.mean,
+                to_phi: c.mean,
+                size,
+                z: z(a, c),
+                spans_gap: lo <= 0.805 && hi >= 0.825,
+            });
+        }
+    }
+    largest
+}
+
+/// A fine run (a preset's transition runs): its largest jump on each branch.
+#[derive(Clone, Debug, Serialize)]
+pub struct FineSummary {
+    pub run: String,
+    pub shape: String,
+    pub sides: Option<u8>,
+    pub down: Option<Jump>,
+    pub up: Option<Jump>,
+}
+
+impl FineSummary {
+    /// The larger of the two branches' jumps.
+    fn largest(&self) -> Option<&Jump> {
+        match (&self.down, &self.up) {
+            (Some(d), Some(u)) => Some(if d.size >= u.size { d } else { u }),
+            (d, u) => d.as_ref().or(u.as_ref()),
+        }
+    }
+}
+
+fn summarise_fine(r: &RunData) -> FineSummary {
+    FineSummary {
+        run: r.name.clone(),
+        shape: shape_label(r.shape),
+        sides: match r.shape {
+            ShapeKind::Polygon(n) => Some(n),
+            ShapeKind::Disk => None,
+        },
+        down: largest_jump(&r.branch(Branch::Down), Branch::Down),
+        up: largest_jump(&r.branch(Branch::Up), Branch::Up),
+    }
+}
+
 fn branch_pref(a: &LevelRow, b: &LevelRow) -> core::cmp::Ordering {
     (a.branch == Branch::Up).cmp(&(b.branch == Branch::Up))
 }
@@ -348,9 +399,19 @@ pub fn summarise_runs(runs: &[RunData]) -> Summary {
             )
         })
         .collect();
-    let claims = check_claims(&shapes, runs);
+    let fine: Vec<FineSummary> = runs
+        .iter()
+        .filter(|r| matches!(r.role, Role::Fine(_)))
+        .map(summarise_fine)
+        .collect();
+    let anneals = anneal::summarise(runs);
+    let mut claims = check_claims(&shapes, runs);
+    claim_fine_transition(&mut claims, &fine);
+    claim_anneal(&mut claims, &anneals);
     Summary {
         shapes,
+        fine,
+        anneals,
         claims,
         left_out,
     }
@@ -1072,6 +1133,145 @@ fn jump_check(s: &ShapeSummary, above: bool) -> Check {
     )
 }
 
+/// Claim 11, on the fine schedule: a discontinuity for every N ≥ 13 and none for N ≤ 12;
+/// N = 14's inside Γ ∈ [2.8, 4.0]. (Only where the preset has fine runs.)
+fn claim_fine_transition(out: &mut Vec<Claim>, fine: &[FineSummary]) {
+    if fine.is_empty() {
+        return;
+    }
+    let text = |f: &FineSummary| match f.largest() {
+        Some(j) => format!(
+            "{} ({}): {:.3} ({:.1} SEM) at Γ {:.2}→{:.2} on the {} branch{}",
+            f.shape,
+            f.run,
+            j.size,
+            j.z,
+            j.from_gamma,
+            j.to_gamma,
+            j.branch,
+            if j.spans_gap {
+                ", across 0.80–0.83"
+            } else {
+                ""
+            }
+        ),
+        None => format!("{} ({}): fewer than two levels", f.shape, f.run),
+    };
+    let jump_z = |f: &FineSummary| {
+        f.largest()
+            .map_or(0.0, |j| if j.spans_gap { j.z } else { 0.0 })
+    };
+    let onset = |f: &FineSummary| f.sides.is_some_and(|n| n >= 13);
+    let ok = fine.iter().all(|f| (jump_z(f) > 3.0) == onset(f));
+    claim(
+        out,
+        "on a fine ΔΓ: a discontinuity across 0.80–0.83 (> 3 SEM) for every N ≥ 13, none for N ≤ 12",
+        yes_no(ok),
+        fine.iter().map(text).collect::<Vec<_>>().join("; "),
+    );
+    let measures = "largest jump in mean φ across 0.80–0.83 on the fine schedule, in SEM";
+    let checks = fine
+        .iter()
+        .map(|f| check(&f.run, measures, jump_z(f), 1.0, 3.0, onset(f)))
+        .collect();
+    attach(
+        out,
+        checks,
+        "per fine run: a jump > 3 SEM across the band if N ≥ 13, none if N ≤ 12",
+    );
+    let n14: Vec<&FineSummary> = fine.iter().filter(|f| f.sides == Some(14)).collect();
+    let located: Vec<(&FineSummary, &Jump)> = n14
+        .iter()
+        .filter_map(|f| Some((*f, f.largest()?)))
+        .collect();
+    if located.is_empty() {
+        return;
+    }
+    let inside = |j: &Jump| {
+        let (lo, hi) = (j.from_gamma.min(j.to_gamma), j.from_gamma.max(j.to_gamma));
+        lo >= 2.8 - 1e-9 && hi <= 4.0 + 1e-9
+    };
+    claim(
+        out,
+        "N = 14: the jump lies inside Γ ∈ [2.8, 4.0]",
+        yes_no(located.iter().all(|(_, j)| inside(j))),
+        located
+            .iter()
+            .map(|(f, _)| text(f))
+            .collect::<Vec<_>>()
+            .join("; "),
+    );
+    let checks = located
+        .iter()
+        .map(|(f, j)| {
+            let mid = 0.5 * (j.from_gamma + j.to_gamma);
+            let half_step = 0.5 * (j.to_gamma - j.from_gamma).abs();
+            check(
+                &f.run,
+                "|Γ of the jump − 3.4| (error: half the level spacing, a resolution)",
+                (mid - 3.4).abs() + half_step,
+                half_step.max(1e-3),
+                0.6,
+                false,
+            )
+        })
+        .collect();
+    attach(
+        out,
+        checks,
+        "per N = 14 fine run: the jump's two levels within [2.8, 4.0]",
+    );
+}
+
+/// Claim 12, the tilers' slow anneal: would the paper's 25 000-tap descent reach φ ≥ 0.90 on
+/// the measured growth law? (Only where the preset has anneals.)
+fn claim_anneal(out: &mut Vec<Claim>, anneals: &[AnnealSummary]) {
+    if anneals.is_empty() {
+        return;
+    }
+    claim(
+        out,
+        "tilers annealed at low Γ approach φ ≈ 1: a 25 000-tap descent would reach φ ≥ 0.90 (φ = a + b·ln tap, fitted to the anneal)",
+        yes_no(anneals.iter().all(|a| a.at_paper_taps >= 0.90)),
+        anneals
+            .iter()
+            .map(|a| {
+                format!(
+                    "{} at Γ {:.2}: φ {:.3} → {:.3} over {} taps, {:+.4} ± {:.4} per decade, {:.3} ± {:.3} at 25 000",
+                    a.shape,
+                    a.gamma,
+                    a.phi_first,
+                    a.phi_last,
+                    a.taps,
+                    a.per_decade,
+                    a.per_decade_error,
+                    a.at_paper_taps,
+                    a.at_paper_taps_error
+                )
+            })
+            .collect::<Vec<_>>()
+            .join("; "),
+    );
+    let checks = anneals
+        .iter()
+        .map(|a| {
+            check(
+                &a.run,
+                "φ at 25 000 taps on the fitted law",
+                a.at_paper_taps,
+                a.at_paper_taps_error,
+                0.90,
+                true,
+            )
+        })
+        .collect();
+    attach(
+        out,
+        checks,
+        "per anneal: φ(25 000 taps) extrapolated ≥ 0.90",
+    );
+}
+
 fn jump_text(s: &ShapeSummary) -> String {
     match &s.largest_jump {
         Some(j) => format!(
@@ -1160,6 +1360,56 @@ pub fn to_markdown(s: &Summary, title: &str) -> String {
             100.0 * x.taps_in_gap,
             dphi
         );
+    }
+    if !s.fine.is_empty() {
+        m.push_str("\n## Fine runs (the transition)\n\n| run | shape | largest jump, decreasing Γ | largest jump, increasing Γ |\n|---|---|---|---|\n");
+        let j = |j: &Option<Jump>| {
+            j.as_ref().map_or("—".into(), |j| {
+                format!(
+                    "{:.3} ({:.1} SEM) at Γ {:.2}→{:.2}, φ {:.3}→{:.3}{}",
+                    j.size,
+                    j.z,
+                    j.from_gamma,
+                    j.to_gamma,
+                    j.from_phi,
+                    j.to_phi,
+                    if j.spans_gap {
+                        ", across 0.80–0.83"
+                    } else {
+                        ""
+                    }
+                )
+            })
+        };
+        for f in &s.fine {
+            let _ = writeln!(
+                m,
+                "| {} | {} | {} | {} |",
+                f.run,
+                f.shape,
+                j(&f.down),
+                j(&f.up)
+            );
+        }
+    }
+    if !s.anneals.is_empty() {
+        m.push_str("\n## Slow anneals\n\nφ of the settled taps fitted as a + b·ln(tap); errors allow for correlated taps.\n\n| run | shape | Γ | taps | φ, first tenth | φ, last tenth | rise per decade of taps | φ at 25 000 taps |\n|---|---|---|---|---|---|---|---|\n");
+        for a in &s.anneals {
+            let _ = writeln!(
+                m,
+                "| {} | {} | {:.2} | {} | {:.4} | {:.4} | {:+.4} ± {:.4} | {:.3} ± {:.3} |",
+                a.run,
+                a.shape,
+                a.gamma,
+                a.taps,
+                a.phi_first,
+                a.phi_last,
+                a.per_decade,
+                a.per_decade_error,
+                a.at_paper_taps,
+                a.at_paper_taps_error
+            );
+        }
     }
     if !s.left_out.is_empty() {
         m.push_str("\nLeft out (φ is not measured on a pile whose slab is lower than two particle diameters):\n\n");
@@ -1366,6 +1616,8 @@ mod tests {
         let md = to_markdown(
             &Summary {
                 shapes: all,
+                fine: vec![],
+                anneals: vec![],
                 claims,
                 left_out: vec![],
             },
@@ -1375,6 +1627,79 @@ mod tests {
             md.contains("| margin | power | test |") && md.contains("decided"),
             "{md}"
         );
+    }
+
+    fn fine(sides: u8, z: f64, from: f64, to: f64, spans: bool) -> FineSummary {
+        FineSummary {
+            run: format!("n{sides}-fine-1"),
+            shape: format!("N = {sides}"),
+            sides: Some(sides),
+            down: Some(Jump {
+                branch: "down".into(),
+                from_gamma: from,
+                to_gamma: to,
+                from_phi: 0.84,
+                to_phi: 0.79,
+                size: 0.05,
+                z,
+                spans_gap: spans,
+            }),
+            up: None,
+        }
+    }
+
+    #[test]
+    fn fine_transition_for_n_at_least_13_only_and_n14_inside_its_window() {
+        let verdicts = |f: &[FineSummary]| {
+            let mut out = Vec::new();
+            claim_fine_transition(&mut out, f);
+            out.into_iter().map(|c| c.verdict).collect::<Vec<_>>()
+        };
+        assert!(verdicts(&[]).is_empty(), "no fine runs: no claim");
+        let mut f = vec![
+            fine(12, 1.0, 3.0, 3.25, true),
+            fine(14, 3.1, 3.0, 3.25, true),
+        ];
+        assert_eq!(verdicts(&f), [OK, OK]);
+        f[0].down.as_mut().unwrap().z = 3.1;
+        assert_eq!(verdicts(&f), [NO, OK], "N = 12 with a jump");
+        f[0].down.as_mut().unwrap().z = 1.0;
+        f[1].down.as_mut().unwrap().z = 3.0;
+        assert_eq!(verdicts(&f), [NO, OK], "N = 14 at 3 SEM: not beyond");
+        f[1].down.as_mut().unwrap().z = 5.0;
+        f[1].down.as_mut().unwrap().spans_gap = false;
+        assert_eq!(verdicts(&f)[0], NO, "a jump that does not cross the band");
+        let f = vec![fine(14, 5.0, 4.0, 4.25, true)];
+        assert_eq!(verdicts(&f), [OK, NO], "N = 14's jump outside [2.8, 4.0]");
+        let f = vec![fine(14, 5.0, 3.75, 4.0, true)];
+        assert_eq!(verdicts(&f), [OK, OK], "at the window's edge");
+    }
+
+    #[test]
+    fn anneal_reaches_0_90_at_the_papers_taps() {
+        let a = |at: f64| AnnealSummary {
+            run: "n04-anneal".into(),
+            shape: "squares".into(),
+            gamma: 0.5,
+            taps: 400,
+            phi_first: 0.85,
+            phi_last: 0.87,
+            per_decade: 0.01,
+            per_decade_error: 0.002,
+            at_paper_taps: at,
+            at_paper_taps_error: 0.004,
+        };
+        let v = |x: &[AnnealSummary]| {
+            let mut out = Vec::new();
+            claim_anneal(&mut out, x);
+            out
+        };
+        assert!(v(&[]).is_empty());
+        assert_eq!(v(&[a(0.90)])[0].verdict, OK, "at the edge");
+        assert_eq!(v(&[a(0.8999)])[0].verdict, NO);
+        let c = &v(&[a(0.92), a(0.91)])[0];
+        let st = c.stat.as_ref().unwrap();
+        assert!((st.margin - 2.5).abs() < 1e-9 && !st.decided, "{st:?}");
     }
 
     #[test]
