@@ -116,12 +116,17 @@ pub struct Stat {
     /// The test: the rule each comparison applies.
     pub test: String,
     pub margin: f64,
-    /// |margin| ≥ 3.
+    /// |margin| ≥ 3 (and not frozen).
     pub decided: bool,
+    /// The deciding comparison's error is below 10⁻⁴: a level whose taps left the same φ.
+    pub frozen: bool,
     /// When not decided: how many times the averaged taps per level would bring the margin to
     /// 3 errors, if the effect stayed as measured (errors fall as 1/√taps): (3/|margin|)².
     pub taps_factor: Option<f64>,
 }
+
+/// Below this error a level is taken as frozen (see [`decide`]).
+const FROZEN_ERROR: f64 = 1e-4;
 
 /// The statistic of a claim made of `checks` under `test`; `None` without a check.
 fn decide(checks: Vec<Check>, test: &str) -> Option<Stat> {
@@ -129,13 +134,19 @@ fn decide(checks: Vec<Check>, test: &str) -> Option<Stat> {
         .into_iter()
         .min_by(|a, b| a.margin().total_cmp(&b.margin()))?;
     let margin = deciding.margin();
-    let decided = margin.abs() >= 3.0;
+    // An error below 10⁻⁴ comes from a level whose taps left (almost) the same φ — a frozen
+    // pile at low Γ, where φ moves by less than one particle's worth of the slab (≈ 0.006):
+    // its mean is one microstate, and no number of taps changes that, so a comparison it
+    // decides is reported as frozen, not as decided.
+    let frozen = deciding.error < FROZEN_ERROR;
+    let decided = !frozen && margin.abs() >= 3.0;
     Some(Stat {
         deciding,
         test: test.into(),
         margin,
         decided,
-        taps_factor: (!decided).then(|| (3.0 / margin.abs().max(1e-3)).powi(2)),
+        frozen,
+        taps_factor: (!decided && !frozen).then(|| (3.0 / margin.abs().max(1e-3)).powi(2)),
     })
 }
 
@@ -174,6 +185,8 @@ fn z(a: &LevelRow, b: &LevelRow) -> f64 {
     let e = (a.sem_corr * a.sem_corr + b.sem_corr * b.sem_corr).sqrt();
     if e > 0.0 {
         (a.mean - b.mean).abs() / e
+    } else if a.mean == b.mean {
+        0.0 // two frozen levels in the same state
     } else {
         f64::INFINITY
     }
@@ -1429,6 +1442,9 @@ pub fn to_markdown(s: &Summary, title: &str) -> String {
                     ),
                     format!("{:+.1}", st.margin),
                     match st.taps_factor {
+                        None if st.frozen => {
+                            "frozen: a level's taps left φ within 10⁻⁴ (one microstate)".to_string()
+                        }
                         None => "decided".to_string(),
                         Some(k) if k > 100.0 => "underpowered: > 100× the taps".to_string(),
                         Some(k) => format!("underpowered: ≈ {k:.1}× the taps"),
@@ -1597,6 +1613,14 @@ mod tests {
         s[1].phi_at_low_gamma = 0.85;
         let st = stat(&s);
         assert!(st.margin <= -3.0 && st.decided, "{st:?}");
+        // A frozen level (error below 10⁻⁴) that fails is reported as such, not as decided.
+        s[1].phi_low_sem = 5e-5;
+        let st = stat(&s);
+        assert!(
+            st.frozen && !st.decided && st.taps_factor.is_none(),
+            "{st:?}"
+        );
+        s[1].phi_low_sem = 0.002;
         // Not tested: no statistic.
         let mut out = Vec::new();
         claim_tilers_near_one(&mut out, &Classes::of(&s[2..]));
