@@ -1170,9 +1170,15 @@ fn claim_fine_transition(out: &mut Vec<Claim>, fine: &[FineSummary]) {
         ),
         None => format!("{} ({}): fewer than two levels", f.shape, f.run),
     };
+    // A discontinuity on either branch: the larger z of the branches' largest jumps that
+    // cross the band.
     let jump_z = |f: &FineSummary| {
-        f.largest()
-            .map_or(0.0, |j| if j.spans_gap { j.z } else { 0.0 })
+        [&f.down, &f.up]
+            .into_iter()
+            .flatten()
+            .filter(|j| j.spans_gap)
+            .map(|j| j.z)
+            .fold(0.0, f64::max)
     };
     let onset = |f: &FineSummary| f.sides.is_some_and(|n| n >= 13);
     let ok = fine.iter().all(|f| (jump_z(f) > 3.0) == onset(f));
@@ -1693,6 +1699,18 @@ mod tests {
         f[1].down.as_mut().unwrap().z = 5.0;
         f[1].down.as_mut().unwrap().spans_gap = false;
         assert_eq!(verdicts(&f)[0], NO, "a jump that does not cross the band");
+        let mut g = fine(14, 5.0, 3.0, 3.25, false);
+        g.up = Some(Jump {
+            size: 0.02,
+            branch: "up".into(),
+            spans_gap: true,
+            ..g.down.clone().unwrap()
+        });
+        assert_eq!(
+            verdicts(&[g])[0],
+            OK,
+            "a crossing jump on the other branch counts"
+        );
         let f = vec![fine(14, 5.0, 4.0, 4.25, true)];
         assert_eq!(verdicts(&f), [OK, NO], "N = 14's jump outside [2.8, 4.0]");
         let f = vec![fine(14, 5.0, 3.75, 4.0, true)];
