@@ -87,6 +87,9 @@ pub struct Check {
     pub threshold: f64,
     /// The claim holds for `who` when `effect > threshold` (true) or `effect < threshold`.
     pub above: bool,
+    /// `error` is a resolution (a level spacing), not a statistical error: more taps do not
+    /// shrink it; a finer Γ grid does.
+    pub resolution: bool,
 }
 
 impl Check {
@@ -140,13 +143,14 @@ fn decide(checks: Vec<Check>, test: &str) -> Option<Stat> {
     // decides is reported as frozen, not as decided.
     let frozen = deciding.error < FROZEN_ERROR;
     let decided = !frozen && margin.abs() >= 3.0;
+    let by_taps = !decided && !frozen && !deciding.resolution;
     Some(Stat {
         deciding,
         test: test.into(),
         margin,
         decided,
         frozen,
-        taps_factor: (!decided && !frozen).then(|| (3.0 / margin.abs().max(1e-3)).powi(2)),
+        taps_factor: by_taps.then(|| (3.0 / margin.abs().max(1e-3)).powi(2)),
     })
 }
 
@@ -166,6 +170,15 @@ fn check(who: &str, measures: &str, effect: f64, error: f64, threshold: f64, abo
         error,
         threshold,
         above,
+        resolution: false,
+    }
+}
+
+/// A check whose error is the Γ grid's resolution (see [`Check::resolution`]).
+fn on_grid(c: Check) -> Check {
+    Check {
+        resolution: true,
+        ..c
     }
 }
 
@@ -576,14 +589,14 @@ fn claim_gamma_min_shared(out: &mut Vec<Claim>, c: &Classes, step: f64) {
         let measures = "spread of Γ_min over shapes (error: the level spacing ΔΓ, a resolution)";
         attach(
             out,
-            vec![check(
+            vec![on_grid(check(
                 "all shapes",
                 measures,
                 spread,
                 step,
                 2.0 * step,
                 false,
-            )],
+            ))],
             "spread ≤ 2 ΔΓ",
         );
     } else {
@@ -1225,14 +1238,14 @@ fn claim_fine_transition(out: &mut Vec<Claim>, fine: &[FineSummary]) {
         .map(|(f, j)| {
             let mid = 0.5 * (j.from_gamma + j.to_gamma);
             let half_step = 0.5 * (j.to_gamma - j.from_gamma).abs();
-            check(
+            on_grid(check(
                 &f.run,
                 "|Γ of the jump − 3.4| (error: half the level spacing, a resolution)",
                 (mid - 3.4).abs() + half_step,
                 half_step.max(1e-3),
                 0.6,
                 false,
-            )
+            ))
         })
         .collect();
     attach(
@@ -1448,6 +1461,9 @@ pub fn to_markdown(s: &Summary, title: &str) -> String {
                     ),
                     format!("{:+.1}", st.margin),
                     match st.taps_factor {
+                        None if st.deciding.resolution && !st.decided => {
+                            "resolution-limited: a finer Γ grid would decide it".to_string()
+                        }
                         None if st.frozen => {
                             "frozen: a level's taps left φ within 10⁻⁴ (one microstate)".to_string()
                         }
@@ -1627,6 +1643,16 @@ mod tests {
             "{st:?}"
         );
         s[1].phi_low_sem = 0.002;
+        // A comparison on the Γ grid is not decided by more taps.
+        let mut g = vec![shape(Some(5)), shape(Some(7))];
+        g[1].gamma_min = 4.5;
+        let mut out = Vec::new();
+        claim_gamma_min_shared(&mut out, &Classes::of(&g), 0.3);
+        let st = out[0].stat.clone().unwrap();
+        assert!(
+            st.deciding.resolution && !st.decided && st.taps_factor.is_none(),
+            "{st:?}"
+        );
         // Not tested: no statistic.
         let mut out = Vec::new();
         claim_tilers_near_one(&mut out, &Classes::of(&s[2..]));
