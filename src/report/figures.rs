@@ -410,8 +410,11 @@ fn draw_fig2<DB: DrawingBackend>(
             .label("disks")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(1)));
     }
+    // Lower right: φ_min rises with N, so that corner is the empty one (the default, middle
+    // right, covered the survey's N = 17–20).
     chart
         .configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .label_font(("sans-serif", 20))
