@@ -823,17 +823,17 @@ fn run_command(a: RunArgs) -> i32 {
         max_wall,
         ..Default::default()
     };
+    // Flags that change the scene (checked once, after them).
+    let overridden = [
+        a.shape.is_some(),
+        a.seed.is_some(),
+        a.particles.is_some(),
+        a.scalar.is_some(),
+        a.checkpoint_every.is_some(),
+    ]
+    .contains(&true);
     let result = if let Some(dir) = &a.resume {
-        let overrides = [
-            a.shape.is_some(),
-            a.seed.is_some(),
-            a.particles.is_some(),
-            a.scalar.is_some(),
-            a.checkpoint_every.is_some(),
-            a.out.is_some(),
-            a.force,
-        ];
-        if overrides.iter().any(|&o| o) {
+        if overridden || a.out.is_some() || a.force {
             return fail(
                 EXIT_USAGE,
                 "--resume continues a run exactly as it was started; it takes no overrides, --out or --force",
@@ -893,14 +893,6 @@ fn run_command(a: RunArgs) -> i32 {
                 .as_ref()
                 .map_or(String::new(), |f| f.display().to_string()),
         };
-        let overridden = [
-            a.shape.is_some(),
-            a.seed.is_some(),
-            a.particles.is_some(),
-            a.scalar.is_some(),
-            a.checkpoint_every.is_some(),
-        ]
-        .contains(&true);
         let scene = match scene.check() {
             Ok(s) => s,
             Err(e) if overridden => {

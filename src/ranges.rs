@@ -161,10 +161,8 @@ impl Range {
                 "π".to_string()
             } else if x == TWO_20 {
                 "2^20".to_string()
-            } else if x != 0.0 && !(1e-4..1e9).contains(&x.abs()) {
-                format!("{x:e}")
             } else {
-                format!("{x}")
+                crate::scene::num(x)
             }
         };
         let interval = if self.lo_open {

@@ -215,13 +215,11 @@ pub fn plan(preset: &str, choice: &SweepChoice, out: &Path) -> Result<Vec<Job>, 
             role: Role::Fine(r),
         });
     }
-    for (i, spec) in sweep
+    let anneals = sweep
         .anneal
         .iter()
-        .flat_map(|a| a.shapes.iter())
-        .enumerate()
-    {
-        let a = sweep.anneal.as_ref().expect("iterating its shapes");
+        .flat_map(|a| a.shapes.iter().map(move |s| (a, s)));
+    for (i, (a, spec)) in anneals.enumerate() {
         let mut s = base.clone();
         s.particles.shape = *spec;
         s.preparation.seed = base.preparation.seed + a.seed_offset + i as u64;

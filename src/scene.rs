@@ -596,7 +596,6 @@ impl Scene {
         let ramp = pr.ramp.as_ref();
         for (key, v) in [
             ("particles.radius", p.radius),
-            ("particles.skin", p.skin),
             ("particles.density", p.density),
             ("box.width", b.width),
             ("box.height", b.height),
@@ -625,8 +624,7 @@ impl Scene {
         .chain(ramp.map(|r| ("protocol.ramp.to", r.to)))
         .chain(ramp.map(|r| ("protocol.ramp.step", r.step)))
         {
-            // particles.skin is a relation (≤ radius/4), checked with the others.
-            if key != "particles.skin" && !range(key).holds(v) {
+            if !range(key).holds(v) {
                 return Err(SceneError::key(key, num(v), &range(key).allowed()));
             }
         }

@@ -35,6 +35,16 @@ pub enum ShapeKind {
     Disk,
 }
 
+impl ShapeKind {
+    /// The number of sides of a polygon; `None` for a disk.
+    pub fn sides(self) -> Option<u8> {
+        match self {
+            ShapeKind::Polygon(n) => Some(n),
+            ShapeKind::Disk => None,
+        }
+    }
+}
+
 impl fmt::Display for ShapeKind {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {

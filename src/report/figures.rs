@@ -183,11 +183,7 @@ fn fluctuations_csv(runs: &[&RunData]) -> String {
 pub fn phi_min_table(runs: &[&RunData]) -> Vec<(ShapeKind, f64, f64, f64)> {
     runs.iter()
         .filter_map(|r| {
-            let l = r
-                .levels
-                .iter()
-                .filter(|l| l.n > 0)
-                .min_by(|a, b| a.mean.total_cmp(&b.mean))?;
+            let l = r.minimum()?;
             Some((r.shape, l.gamma, l.mean, l.sem))
         })
         .collect()
@@ -706,11 +702,7 @@ fn stress_csv(runs: &[&RunData]) -> String {
 
 /// Γ at the level of lowest mean φ (the run's Γ_min), if any level has a φ.
 fn gamma_min(r: &RunData) -> Option<f64> {
-    r.levels
-        .iter()
-        .filter(|l| l.n > 0)
-        .min_by(|a, b| a.mean.total_cmp(&b.mean))
-        .map(|l| l.gamma)
+    r.minimum().map(|l| l.gamma)
 }
 
 /// Which side of Γ_min a level is on.

@@ -58,6 +58,15 @@ impl RunData {
     pub fn label(&self) -> String {
         shape_label(self.shape)
     }
+    /// The level of lowest mean φ (φ_min, at Γ_min) among those with an averaged tap; the
+    /// first in schedule order on a tie.
+    pub fn minimum(&self) -> Option<&LevelRow> {
+        self.levels
+            .iter()
+            .filter(|l| l.n > 0)
+            .min_by(|a, b| a.mean.total_cmp(&b.mean))
+    }
+
     /// Levels of one branch, in schedule order, with at least one averaged tap.
     pub fn branch(&self, b: Branch) -> Vec<&LevelRow> {
         self.levels

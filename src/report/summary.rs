@@ -6,7 +6,6 @@
 use super::anneal::{self, AnnealSummary};
 use super::{LevelRow, Role, RunData, shape_label, sides_key};
 use crate::protocol::schedule::Branch;
-use crate::shape::ShapeKind;
 use serde::Serialize;
 use std::fmt::Write as _;
 
@@ -209,7 +208,7 @@ fn z(a: &LevelRow, b: &LevelRow) -> f64 {
 /// one straight line of computation).
 fn summarise(r: &RunData) -> Option<ShapeSummary> {
     let levels: Vec<&LevelRow> = r.levels.iter().filter(|l| l.n > 0).collect();
-    let min = *levels.iter().min_by(|a, b| a.mean.total_cmp(&b.mean))?;
+    let min = r.minimum()?;
     let lowest = *levels
         .iter()
         .min_by(|a, b| a.gamma.total_cmp(&b.gamma).then(branch_pref(a, b)))?;
@@ -270,10 +269,7 @@ fn summarise(r: &RunData) -> Option<ShapeSummary> {
     Some(ShapeSummary {
         run: r.name.clone(),
         shape: shape_label(r.shape),
-        sides: match r.shape {
-            ShapeKind::Polygon(n) => Some(n),
-            ShapeKind::Disk => None,
-        },
+        sides: r.shape.sides(),
         levels: levels.len(),
         taps: r.taps.len(),
         unsettled_taps: r.taps.iter().filter(|t| !t.settled).count(),
@@ -351,10 +347,7 @@ fn summarise_fine(r: &RunData) -> FineSummary {
     FineSummary {
         run: r.name.clone(),
         shape: shape_label(r.shape),
-        sides: match r.shape {
-            ShapeKind::Polygon(n) => Some(n),
-            ShapeKind::Disk => None,
-        },
+        sides: r.shape.sides(),
         down: largest_jump(&r.branch(Branch::Down), Branch::Down),
         up: largest_jump(&r.branch(Branch::Up), Branch::Up),
     }
