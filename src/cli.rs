@@ -288,6 +288,10 @@ struct RunArgs {
     /// Override the number of taps between checkpoints.
     #[arg(long)]
     checkpoint_every: Option<i64>,
+    /// Store the microstate (particles, contacts, box) of the deposit and of every K-th tap in
+    /// the run's states/ directory: the scene's `[output] states = { every = K }`.
+    #[arg(long, value_name = "K")]
+    states_every: Option<i64>,
     /// The run directory to create.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -830,6 +834,7 @@ fn run_command(a: RunArgs) -> i32 {
         a.particles.is_some(),
         a.scalar.is_some(),
         a.checkpoint_every.is_some(),
+        a.states_every.is_some(),
     ]
     .contains(&true);
     let result = if let Some(dir) = &a.resume {
@@ -886,6 +891,9 @@ fn run_command(a: RunArgs) -> i32 {
         }
         if let Some(k) = a.checkpoint_every {
             scene.protocol.checkpoint_every = k;
+        }
+        if let Some(every) = a.states_every {
+            scene.output.states = Some(crate::scene::StatesOutput { every });
         }
         let source = match (&a.preset, &a.scene) {
             (Some(p), _) => format!("preset {p}"),

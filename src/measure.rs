@@ -210,7 +210,7 @@ impl Tensor {
 
 /// The time the solver's stored impulses act over: a step for Box2D 2.x, a sub-step for the
 /// soft step (whose accumulated impulse is applied, warm-started, in every sub-step).
-fn impulse_time<S: Scalar>(w: &World<S>) -> f64 {
+pub fn impulse_time<S: Scalar>(w: &World<S>) -> f64 {
     let s = &w.config().solver;
     match s.kind {
         crate::config::SolverKind::Box2d2x => s.dt.to_f64(),

@@ -103,6 +103,7 @@ pub const RANGES: &[Range] = &[
     whole("protocol.average_last", 1.0, 100_000_000.0),
     whole("protocol.step_cap", 1.0, 100_000_000.0),
     whole("protocol.checkpoint_every", 1.0, 100_000_000.0),
+    whole("output.states.every", 1.0, 100_000_000.0),
     closed("protocol.ramp.from", 0.0, 1000.0),
     closed("protocol.ramp.to", 0.0, 1000.0),
     // Below 10⁻⁶ a step is not resolved by the schedule's Q32.32 Γ values (2⁻³² ≈ 2.3·10⁻¹⁰

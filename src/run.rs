@@ -11,6 +11,7 @@ use crate::progress::Progress;
 use crate::protocol::session::{Session, SessionError, Settling, TapEnd};
 use crate::rundir::info::{self, Counts, State};
 use crate::rundir::levels::Levels;
+use crate::rundir::states::{StatesWriter, TapInfo};
 use crate::rundir::taps::{self, TapRow};
 use crate::rundir::{self, CHECKPOINT_FILE, RunError, RunLock};
 use crate::scene::ValidScene;
@@ -125,6 +126,14 @@ fn drive<S: Scalar>(
         None => rundir::create(dir, scene, opts.force)?,
     };
     let done = ckpt.as_ref().map_or(0, |c| c.taps_done);
+    let states = match scene.output.states {
+        Some(o) => Some(StatesWriter::open(
+            dir,
+            o.every as u64,
+            ckpt.as_ref().map(|c| c.taps_done),
+        )?),
+        None => None,
+    };
     let mut run = Writer {
         scene,
         dir,
@@ -135,6 +144,7 @@ fn drive<S: Scalar>(
             ..Counts::default()
         },
         started,
+        states,
         progress: Progress::new(
             opts.label.as_deref(),
             opts.quiet,
@@ -164,6 +174,8 @@ struct Writer<'a> {
     fp: String,
     counts: Counts,
     started: Instant,
+    /// The microstates, when the scene asks for them (`[output] states`).
+    states: Option<StatesWriter>,
     progress: Progress,
 }
 
@@ -181,8 +193,24 @@ impl Writer<'_> {
         )
     }
 
-    fn checkpoint<S: Scalar>(&self, s: &Session<S>) -> Result<(), RunError> {
+    /// The checkpoint, after the states stored so far are durable.
+    fn checkpoint<S: Scalar>(&mut self, s: &Session<S>) -> Result<(), RunError> {
+        if let Some(st) = &mut self.states {
+            st.sync()?;
+        }
         rundir::write_checkpoint(self.dir, &self.fp, &s.checkpoint(self.scene.to_toml()))
+    }
+
+    /// Store the state after tap `info.tap`, if the scene asks for it.
+    fn store<S: Scalar>(
+        &mut self,
+        s: &Session<S>,
+        info: impl FnOnce() -> TapInfo,
+    ) -> Result<(), RunError> {
+        match &mut self.states {
+            Some(st) if st.wants(s.taps_done()) => st.append(&info(), s.world(), s.rng_parts()),
+            _ => Ok(()),
+        }
     }
 
     /// The session's start: the checkpoint's state, or the preparation (settling the
@@ -226,6 +254,7 @@ impl Writer<'_> {
                         self.scene.preparation.settle_step_cap
                     ));
                 }
+                self.store(s, || TapInfo::deposit(s.world(), s.hash()))?;
                 self.checkpoint(s)?;
                 Ok(None)
             }
@@ -284,6 +313,7 @@ impl Writer<'_> {
             };
             let row = TapRow::of(&rec);
             out.append(&row)?;
+            self.store(s, || TapInfo::of(&rec))?;
             self.counts.steps_this_session += rec.steps;
             self.counts.taps_done = rec.tap;
             self.counts.unsettled_taps += u64::from(!rec.settled);

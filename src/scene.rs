@@ -53,6 +53,32 @@ pub struct Scene {
     pub rest: RestSection,
     pub preparation: Preparation,
     pub protocol: Protocol,
+    /// Optional outputs beyond taps.csv and levels.csv (they change no physics).
+    #[serde(default, skip_serializing_if = "OutputSection::is_empty")]
+    pub output: OutputSection,
+}
+
+/// `[output]`: what a run writes besides its taps and levels.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSection {
+    /// `states = { every = K }`: the microstate after every K-th tap (and the settled
+    /// deposit, tap 0) into the run's `states/` directory (`rundir::states`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub states: Option<StatesOutput>,
+}
+
+impl OutputSection {
+    pub fn is_empty(&self) -> bool {
+        self.states.is_none()
+    }
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StatesOutput {
+    /// Store the state after every `every`-th tap.
+    pub every: i64,
 }
 
 fn default_scalar() -> ScalarKind {
@@ -582,6 +608,7 @@ impl Scene {
         ]
         .into_iter()
         .chain(s.substeps.map(|k| ("solver.substeps", k)))
+        .chain(self.output.states.map(|o| ("output.states.every", o.every)))
         {
             if !range(key).holds_int(v) {
                 return Err(SceneError::key(key, v, &range(key).allowed()));
@@ -1114,7 +1141,11 @@ mod tests {
                 } else {
                     let mut at = &mut t;
                     for k in &path[..path.len() - 1] {
-                        at = at.get_mut(*k).unwrap().as_table_mut().unwrap();
+                        at = at
+                            .entry(k.to_string())
+                            .or_insert_with(|| toml::Value::Table(Default::default()))
+                            .as_table_mut()
+                            .unwrap();
                     }
                     at.insert(path[path.len() - 1].to_string(), value);
                 }

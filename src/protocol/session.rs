@@ -29,7 +29,7 @@ use crate::measure::{self, PackingFraction, Tensor};
 use crate::num::{Fx, Scalar};
 use crate::protocol::deposition::{PlacementError, random_placement_until};
 use crate::protocol::schedule::{Branch, Schedule, format_gamma};
-use crate::protocol::tap::{settle, tap};
+use crate::protocol::tap::{settle, tap_watched};
 use crate::rng::Pcg32;
 use crate::shape::Shape;
 use crate::state::checkpoint::{CheckpointData, CheckpointError, WorldSnapshot};
@@ -226,6 +226,16 @@ impl<S: Scalar> Session<S> {
 
     /// The next tap of the schedule. `stop` is polled every 256 steps.
     pub fn tap(&mut self, stop: Option<&AtomicBool>) -> Result<TapEnd, SessionError> {
+        self.tap_watched(stop, &mut |_| {})
+    }
+
+    /// [`Session::tap`], showing the world to `watch` before the launch and after every
+    /// step (a movie's frames). Watching changes nothing: the same records and hashes.
+    pub fn tap_watched(
+        &mut self,
+        stop: Option<&AtomicBool>,
+        watch: &mut dyn FnMut(&World<S>),
+    ) -> Result<TapEnd, SessionError> {
         if self.is_finished() {
             return Ok(TapEnd::Finished);
         }
@@ -234,11 +244,12 @@ impl<S: Scalar> Session<S> {
         let level = self.schedule.levels[li];
         // Only a tap that may be interrupted needs its starting point kept.
         let boundary = stop.map(|_| WorldSnapshot::capture(&self.world));
-        let out = tap(
+        let out = tap_watched(
             &mut self.world,
             S::from_f64(level.gamma.to_f64()),
             self.step_cap,
             stop,
+            watch,
         )
         .map_err(|error| SessionError::Step {
             during: format!("tap {n} (Γ = {})", format_gamma(level.gamma)),
@@ -302,6 +313,17 @@ impl<S: Scalar> Session<S> {
 
     pub fn world(&self) -> &World<S> {
         &self.world
+    }
+
+    /// The PCG32 state after placement (state, increment): constant while tapping, and part of
+    /// [`tap_hash`].
+    pub fn rng_parts(&self) -> (u64, u64) {
+        self.rng.to_parts()
+    }
+
+    /// The canonical hash at this tap boundary (the one a [`TapRecord`] carries).
+    pub fn hash(&self) -> StateHash {
+        tap_hash(&self.world, self.taps_done, &self.rng)
     }
 
     pub fn into_world(self) -> World<S> {

@@ -24,8 +24,20 @@ pub fn tap<S: Scalar>(
     cap: u64,
     stop: Option<&AtomicBool>,
 ) -> Result<TapOutcome, StepError> {
+    tap_watched(w, gamma, cap, stop, &mut |_| {})
+}
+
+/// [`tap`], showing the world to `watch` before the launch and after every step.
+pub fn tap_watched<S: Scalar>(
+    w: &mut World<S>,
+    gamma: S,
+    cap: u64,
+    stop: Option<&AtomicBool>,
+    watch: &mut dyn FnMut(&World<S>),
+) -> Result<TapOutcome, StepError> {
+    watch(w);
     w.tap(gamma);
-    step_to_rest(w, cap, stop, 256)
+    step_to_rest(w, cap, stop, 256, watch)
 }
 
 /// Step `w` until it is at rest, at most `cap` steps (none if it already is). `stop` is polled
@@ -35,20 +47,23 @@ pub fn settle<S: Scalar>(
     cap: u64,
     stop: Option<&AtomicBool>,
 ) -> Result<TapOutcome, StepError> {
-    step_to_rest(w, cap, stop, 1)
+    step_to_rest(w, cap, stop, 1, &mut |_| {})
 }
 
-/// Step until at rest or `cap` steps, polling `stop` every `poll` steps.
+/// Step until at rest or `cap` steps, polling `stop` every `poll` steps, showing each step's
+/// world to `watch`.
 fn step_to_rest<S: Scalar>(
     w: &mut World<S>,
     cap: u64,
     stop: Option<&AtomicBool>,
     poll: u64,
+    watch: &mut dyn FnMut(&World<S>),
 ) -> Result<TapOutcome, StepError> {
     let mut steps = 0u64;
     while !w.is_at_rest() && steps < cap {
         w.step()?;
         steps += 1;
+        watch(w);
         if steps % poll == 0 && stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
             return Ok(TapOutcome {
                 steps,

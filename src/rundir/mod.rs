@@ -10,6 +10,7 @@
 //! | `run.json` | versions, build, config hash, fingerprint, status, counts, wall time, the scene | [`info`] | at the start, each state change, the end |
 //! | `checkpoint.bin` | the state at the last checkpointed tap boundary | [`write_checkpoint`], [`read_checkpoint`] (format: `state::checkpoint`) | every `checkpoint_every` taps, at the end, on interruption |
 //! | `run.lock` | the pid and host of the process working in the directory | [`lock`] | while a run works in it |
+//! | `states/` | with `[output] states`: the microstate (particles, contacts, box) of the deposit and every K-th tap | [`states`] | appended after each stored tap |
 //!
 //! `taps.csv` and `levels.csv` are a pure function of the scene: an interrupted and resumed
 //! run writes the same bytes as an uninterrupted one (statistics are computed from the
@@ -19,6 +20,7 @@
 pub mod info;
 pub mod levels;
 pub mod lock;
+pub mod states;
 pub mod taps;
 
 pub use info::RunStatus;
@@ -37,8 +39,9 @@ pub const LEVELS_FILE: &str = "levels.csv";
 pub const RUN_FILE: &str = "run.json";
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 pub const LOCK_FILE: &str = "run.lock";
-/// Files polytap writes into a run directory (all that `--force` removes).
-pub const RUN_FILES: [&str; 10] = [
+/// Files polytap writes into a run directory (all that `--force` removes, with the `states/`
+/// directory once it is empty).
+pub const RUN_FILES: [&str; 14] = [
     SCENE_FILE,
     TAPS_FILE,
     LEVELS_FILE,
@@ -50,6 +53,10 @@ pub const RUN_FILES: [&str; 10] = [
     "levels.tmp",
     "run.tmp",
     "checkpoint.tmp",
+    "states/index.csv",
+    "states/index.tmp",
+    "states/bodies.csv.gz",
+    "states/contacts.csv.gz",
 ];
 
 /// Why a run could not go on.
@@ -196,6 +203,8 @@ fn clear(dir: &Path, force: bool) -> Result<(), RunError> {
         std::fs::remove_file(&p)
             .map_err(|e| RunError::Input(format!("--force cannot remove {}: {e}", p.display())))?;
     }
+    // Only if empty: a user's own files in it are left alone.
+    let _ = std::fs::remove_dir(dir.join(states::STATES_DIR));
     Ok(())
 }
 

@@ -1,0 +1,730 @@
+//! `states/`: the microstates of a run (`[output] states = { every = K }`) — the one place
+//! that writes and reads them. After the settled deposit (tap 0) and after every K-th tap,
+//! three append-only files get that tap's state:
+//!
+//! | file | one row per | columns |
+//! |---|---|---|
+//! | `states/index.csv` | stored tap | `tap,level,gamma,branch,phi,phi_area,height,thin,box_width,box_y,box_vy,box_phase,step,quiet_steps,rng_state,rng_inc,bodies_end,contacts_end,hash` |
+//! | `states/bodies.csv.gz` | particle and stored tap | `tap,body,sides,x,y,angle,cos,sin,vx,vy,omega` |
+//! | `states/contacts.csv.gz` | contact point and stored tap | `tap,a,b,point,id,x,y,nx,ny,separation,normal_impulse,tangent_impulse,normal_force,tangent_force` |
+//!
+//! Units are the scene's (length r, time √(r/g), mass of a unit disk); positions are in the
+//! world frame, whose floor is at `box_y` (0 at rest) and whose walls are at x = 0 and
+//! x = `box_width`. `angle` is the orientation in radians (atan2 of `sin`, `cos`); `sides` is
+//! 0 for disks. In the contacts, `b` is the other particle, or −1 the floor, −2 the left
+//! wall, −3 the right wall; (`nx`, `ny`) is the unit normal from `a` towards `b`, and the
+//! force on `b` is `normal_force`·n + `tangent_force`·t with t = (ny, −nx) (`a` feels the
+//! opposite): the solver's accumulated impulses divided by the time they act over (the step
+//! for Box2D 2.x, the sub-step for the soft step) — the resting forces, since the pile is at
+//! rest. `x, y, separation` are the contact point and gap at the start of the last step.
+//! Level −1, Γ 0 and branch `deposit` mark tap 0. The state hash is taps.csv's.
+//!
+//! **Exact.** The state's values (`x, y, cos, sin, vx, vy, omega`, the impulses, `box_y`,
+//! `box_vy`) are written as the shortest decimal that reads back to the same `f64`, and every
+//! value of a Q32.32 state is an `f64` exactly (checked when writing), so the files hold the
+//! state bit for bit; derived values (`angle`, the contact point, normal, gap and forces) are
+//! rounded to 8–10 decimals. So: [`StoredState::checkpoint`] rebuilds it, and it
+//! replays to the hashes of taps.csv (`tests/states.rs`). `index.csv`'s φ columns are
+//! printed like taps.csv's.
+//!
+//! **Readable without polytap.** Each `.csv.gz` is a sequence of gzip members, one per
+//! stored tap, the first starting with the header: any gzip reader (Python's `gzip`, numpy's
+//! `loadtxt`, pandas' `read_csv`) reads the whole file as one CSV (docs/analysis.md).
+//! `bodies_end`/`contacts_end` are the byte offsets where each tap's member ends, so one tap
+//! can be read without the others.
+//!
+//! **Crash-safe and resumable.** A tap's members are appended before its index row; before
+//! every checkpoint the three files are synced (members first). A resumed run keeps exactly
+//! the index rows up to the checkpoint's tap, cuts both `.csv.gz` files at the last kept
+//! row's offsets (dropping a torn member or one of a tap to be redone), and appends from
+//! there: the files are byte-identical to an uninterrupted run's (compression is
+//! deterministic: fixed gzip header, pinned flate2).
+#![allow(clippy::float_arithmetic)]
+
+use super::{RunError, io_failed};
+use crate::contact::{WALL_FLOOR, WALL_LEFT, WALL_RIGHT};
+use crate::measure::{PackingFraction, impulse_time};
+use crate::num::{Fx, Scalar};
+use crate::protocol::schedule::{Branch, format_gamma};
+use crate::protocol::session::TapRecord;
+use crate::state::checkpoint::{
+    BodySnapshot, CheckpointData, ContactSnapshot, PointSnapshot, WorldSnapshot, write_atomic,
+};
+use crate::state::hash::StateHash;
+use crate::world::World;
+use flate2::Compression;
+use std::fs::{File, OpenOptions};
+use std::io::{Read, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+
+pub const STATES_DIR: &str = "states";
+pub const INDEX_FILE: &str = "index.csv";
+pub const BODIES_FILE: &str = "bodies.csv.gz";
+pub const CONTACTS_FILE: &str = "contacts.csv.gz";
+
+pub const INDEX_HEADER: &str = "tap,level,gamma,branch,phi,phi_area,height,thin,box_width,box_y,box_vy,box_phase,step,quiet_steps,rng_state,rng_inc,bodies_end,contacts_end,hash";
+pub const BODIES_HEADER: &str = "tap,body,sides,x,y,angle,cos,sin,vx,vy,omega";
+pub const CONTACTS_HEADER: &str = "tap,a,b,point,id,x,y,nx,ny,separation,normal_impulse,tangent_impulse,normal_force,tangent_force";
+
+/// The taps whose states a run with `every` has stored once `taps_done` taps are done after
+/// its deposit settled: 0, then every `every`-th.
+pub fn stored_taps(every: u64, taps_done: u64) -> impl Iterator<Item = u64> {
+    (0..=taps_done).filter(move |t| t % every == 0)
+}
+
+/// What the index says of a tap besides the world: which tap, where in the schedule, its φ
+/// and its state hash.
+#[derive(Clone, Debug)]
+pub struct TapInfo {
+    pub tap: u64,
+    /// The level's index and branch (`None` for the deposit, tap 0).
+    pub level: Option<(usize, Branch)>,
+    pub gamma: Fx,
+    pub packing: PackingFraction,
+    pub hash: StateHash,
+}
+
+impl TapInfo {
+    pub fn of(r: &TapRecord) -> TapInfo {
+        TapInfo {
+            tap: r.tap,
+            level: Some((r.level, r.branch)),
+            gamma: r.gamma,
+            packing: r.packing,
+            hash: r.hash,
+        }
+    }
+
+    /// The settled deposit.
+    pub fn deposit<S: Scalar>(w: &World<S>, hash: StateHash) -> TapInfo {
+        TapInfo {
+            tap: 0,
+            level: None,
+            gamma: Fx::ZERO,
+            packing: crate::measure::packing_fraction(w),
+            hash,
+        }
+    }
+}
+
+fn dir_of(run: &Path) -> PathBuf {
+    run.join(STATES_DIR)
+}
+
+/// `v` as an `f64`, refusing a value the `f64` would not hold exactly (a Q32.32 value beyond
+/// ±2²¹, far outside any state the bounds allow).
+fn exact<S: Scalar>(v: S, what: &str) -> Result<f64, RunError> {
+    let x = v.to_f64();
+    if S::from_f64(x) == v {
+        Ok(x)
+    } else {
+        Err(RunError::Failed(format!(
+            "states: {what} = {v} has no exact decimal form here (it is beyond ±2^21); the state cannot be stored"
+        )))
+    }
+}
+
+/// The CSV of one stored tap's particles (with the header first when `header`).
+fn bodies_csv<S: Scalar>(tap: u64, w: &World<S>, header: bool) -> Result<String, RunError> {
+    let mut s = String::with_capacity(120 * w.body_count() + 64);
+    if header {
+        s.push_str(BODIES_HEADER);
+        s.push('\n');
+    }
+    let (pos, rot, vel, ang) = (
+        w.positions(),
+        w.rotations(),
+        w.velocities(),
+        w.angular_velocities(),
+    );
+    for i in 0..w.body_count() {
+        let shape = w.shape_of(i);
+        let sides = if shape.is_disk() {
+            0
+        } else {
+            shape.vertices().len()
+        };
+        let (x, y) = (exact(pos[i].x, "x")?, exact(pos[i].y, "y")?);
+        let (c, sn) = (exact(rot[i].c, "cos")?, exact(rot[i].s, "sin")?);
+        let (vx, vy) = (exact(vel[i].x, "vx")?, exact(vel[i].y, "vy")?);
+        let om = exact(ang[i], "omega")?;
+        let angle = sn.atan2(c);
+        s.push_str(&format!(
+            "{tap},{i},{sides},{x},{y},{angle:.10},{c},{sn},{vx},{vy},{om}\n"
+        ));
+    }
+    Ok(s)
+}
+
+/// The `b` column: the other particle, or −1/−2/−3 for the floor, the left and right wall.
+fn other_column(other: u32) -> i64 {
+    match other {
+        WALL_FLOOR => -1,
+        WALL_LEFT => -2,
+        WALL_RIGHT => -3,
+        b => i64::from(b),
+    }
+}
+
+fn other_of_column(b: i64) -> Option<u32> {
+    match b {
+        -1 => Some(WALL_FLOOR),
+        -2 => Some(WALL_LEFT),
+        -3 => Some(WALL_RIGHT),
+        b => u32::try_from(b).ok().filter(|&b| b < WALL_FLOOR),
+    }
+}
+
+/// The CSV of one stored tap's contact points (the whole contact cache).
+fn contacts_csv<S: Scalar>(tap: u64, w: &World<S>, header: bool) -> Result<String, RunError> {
+    let mut s = String::with_capacity(160 * w.contacts().len() + 128);
+    if header {
+        s.push_str(CONTACTS_HEADER);
+        s.push('\n');
+    }
+    let per = 1.0 / impulse_time(w);
+    for c in w.contacts() {
+        let (nx, ny) = (c.normal.x.to_f64(), c.normal.y.to_f64());
+        let b = other_column(c.other);
+        for (k, p) in c.points[..usize::from(c.count)].iter().enumerate() {
+            let ln = exact(p.normal_impulse, "normal_impulse")?;
+            let lt = exact(p.tangent_impulse, "tangent_impulse")?;
+            let (x, y, sep) = (
+                p.point.x.to_f64(),
+                p.point.y.to_f64(),
+                p.separation.to_f64(),
+            );
+            s.push_str(&format!(
+                "{tap},{},{b},{k},{},{x:.8},{y:.8},{nx:.10},{ny:.10},{sep:.10},{ln},{lt},{:.10},{:.10}\n",
+                c.a,
+                p.id.0,
+                ln * per,
+                lt * per
+            ));
+        }
+    }
+    Ok(s)
+}
+
+/// One gzip member holding `text` (a fixed header: no name, no time, OS "unknown", so the
+/// bytes are the same on every machine).
+fn member(text: &str) -> Vec<u8> {
+    let mut gz = flate2::GzBuilder::new()
+        .mtime(0)
+        .operating_system(255)
+        .write(Vec::with_capacity(text.len() / 3), Compression::default());
+    gz.write_all(text.as_bytes())
+        .and_then(|()| gz.try_finish())
+        .expect("compressing into memory cannot fail");
+    gz.finish().expect("compressing into memory cannot fail")
+}
+
+/// Appends the states of a run (see the module's documentation for the layout).
+pub struct StatesWriter {
+    dir: PathBuf,
+    every: u64,
+    bodies: File,
+    contacts: File,
+    index: File,
+    bodies_end: u64,
+    contacts_end: u64,
+}
+
+impl StatesWriter {
+    /// Open the states of the run in `run` for appending: `done` is the checkpoint's tap
+    /// count (`None` when the run has no checkpoint yet: nothing is stored). Rows beyond it
+    /// are dropped and the `.csv.gz` files cut to match; missing or duplicated rows up to it
+    /// (an edited directory) are refused, naming the taps.
+    pub fn open(run: &Path, every: u64, done: Option<u64>) -> Result<StatesWriter, RunError> {
+        let dir = dir_of(run);
+        std::fs::create_dir_all(&dir).map_err(|e| io_failed("cannot create", &dir, e))?;
+        let index_path = dir.join(INDEX_FILE);
+        let rows = if index_path.exists() {
+            read_index(&index_path)?
+        } else {
+            Vec::new()
+        };
+        let kept: Vec<IndexRow> = match done {
+            Some(d) => rows.into_iter().filter(|r| r.tap <= d).collect(),
+            None => Vec::new(),
+        };
+        let expected: Vec<u64> = done.map_or(Vec::new(), |d| stored_taps(every, d).collect());
+        let found: Vec<u64> = kept.iter().map(|r| r.tap).collect();
+        if found != expected {
+            let missing: Vec<String> = expected
+                .iter()
+                .filter(|t| !found.contains(t))
+                .map(u64::to_string)
+                .collect();
+            return Err(RunError::Input(format!(
+                "{}: the run's checkpoint is at tap {} and every {every}-th state should be stored, but {}; the states directory was edited or lost — start the run again with --force (or remove the [output] states setting and rerun)",
+                index_path.display(),
+                done.unwrap_or(0),
+                if missing.is_empty() {
+                    format!("the index lists taps {found:?}")
+                } else {
+                    format!("taps {} are missing", missing.join(", "))
+                }
+            )));
+        }
+        let (bodies_end, contacts_end) = kept
+            .last()
+            .map_or((0, 0), |r| (r.bodies.end, r.contacts.end));
+        let bodies = cut(&dir.join(BODIES_FILE), bodies_end)?;
+        let contacts = cut(&dir.join(CONTACTS_FILE), contacts_end)?;
+        let mut text = format!("{INDEX_HEADER}\n");
+        for r in &kept {
+            text.push_str(&r.line);
+            text.push('\n');
+        }
+        write_atomic(&index_path, text.as_bytes())
+            .map_err(|e| io_failed("cannot write", &index_path, e))?;
+        let index = OpenOptions::new()
+            .append(true)
+            .open(&index_path)
+            .map_err(|e| io_failed("cannot open", &index_path, e))?;
+        Ok(StatesWriter {
+            dir,
+            every,
+            bodies,
+            contacts,
+            index,
+            bodies_end,
+            contacts_end,
+        })
+    }
+
+    /// Whether tap `tap`'s state is to be stored.
+    pub fn wants(&self, tap: u64) -> bool {
+        tap % self.every == 0
+    }
+
+    /// Append the state of `w` after the tap `info` describes; `rng` is the session's
+    /// [`crate::protocol::session::Session::rng_parts`].
+    pub fn append<S: Scalar>(
+        &mut self,
+        info: &TapInfo,
+        w: &World<S>,
+        rng: (u64, u64),
+    ) -> Result<(), RunError> {
+        let b = member(&bodies_csv(info.tap, w, self.bodies_end == 0)?);
+        let c = member(&contacts_csv(info.tap, w, self.contacts_end == 0)?);
+        let box_ = w.container();
+        let (box_y, box_vy) = (exact(box_.y, "box_y")?, exact(box_.vy, "box_vy")?);
+        self.write(BODIES_FILE, &b)?;
+        self.write(CONTACTS_FILE, &c)?;
+        self.bodies_end += b.len() as u64;
+        self.contacts_end += c.len() as u64;
+        let (level, branch) = match info.level {
+            Some((l, br)) => (l.to_string(), br.name()),
+            None => ("-1".to_string(), "deposit"),
+        };
+        let p = &info.packing;
+        let line = format!(
+            "{},{level},{},{branch},{:.10},{:.10},{:.6},{},{},{box_y},{box_vy},{},{},{},{},{},{},{},{}\n",
+            info.tap,
+            format_gamma(info.gamma),
+            p.phi,
+            p.phi_area,
+            p.height,
+            p.thin,
+            w.config().container.width.to_f64(),
+            box_.phase as u8,
+            w.step_count(),
+            w.quiet_steps(),
+            rng.0,
+            rng.1,
+            self.bodies_end,
+            self.contacts_end,
+            info.hash
+        );
+        self.write(INDEX_FILE, line.as_bytes())
+    }
+
+    fn write(&mut self, name: &str, bytes: &[u8]) -> Result<(), RunError> {
+        let f = match name {
+            BODIES_FILE => &mut self.bodies,
+            CONTACTS_FILE => &mut self.contacts,
+            _ => &mut self.index,
+        };
+        f.write_all(bytes)
+            .map_err(|e| io_failed("cannot write", &self.dir.join(name), e))
+    }
+
+    /// Make everything appended so far durable, the members before the index (called before
+    /// each checkpoint).
+    pub fn sync(&mut self) -> Result<(), RunError> {
+        for (f, name) in [
+            (&self.bodies, BODIES_FILE),
+            (&self.contacts, CONTACTS_FILE),
+            (&self.index, INDEX_FILE),
+        ] {
+            f.sync_data()
+                .map_err(|e| io_failed("cannot sync", &self.dir.join(name), e))?;
+        }
+        Ok(())
+    }
+}
+
+/// Open `path` for appending, created if absent, cut to `len` bytes (which it must have).
+fn cut(path: &Path, len: u64) -> Result<File, RunError> {
+    let f = OpenOptions::new()
+        .create(true)
+        .read(true)
+        .append(true)
+        .open(path)
+        .map_err(|e| io_failed("cannot open", path, e))?;
+    let have = f
+        .metadata()
+        .map_err(|e| io_failed("cannot read", path, e))?
+        .len();
+    if have < len {
+        return Err(RunError::Input(format!(
+            "{} has {have} bytes but its index says the stored taps end at byte {len}: the file was truncated or replaced; start the run again with --force",
+            path.display()
+        )));
+    }
+    f.set_len(len)
+        .map_err(|e| io_failed("cannot truncate", path, e))?;
+    Ok(f)
+}
+
+/// One row of `states/index.csv`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IndexRow {
+    pub tap: u64,
+    /// The level's index (−1 for the deposit).
+    pub level: i64,
+    pub gamma: f64,
+    pub branch: String,
+    pub phi: f64,
+    pub box_y: f64,
+    pub box_vy: f64,
+    pub box_phase: u8,
+    pub step: u64,
+    pub quiet_steps: u32,
+    pub rng: (u64, u64),
+    /// Where this tap's members lie in bodies.csv.gz and contacts.csv.gz.
+    pub bodies: std::ops::Range<u64>,
+    pub contacts: std::ops::Range<u64>,
+    pub hash: String,
+    /// The row as written.
+    pub line: String,
+}
+
+/// The complete rows of an index file (a torn last line — no newline — is left out).
+fn read_index(path: &Path) -> Result<Vec<IndexRow>, RunError> {
+    let text = std::fs::read_to_string(path).map_err(|e| io_failed("cannot read", path, e))?;
+    let bad = |what: String| RunError::Input(format!("{}: {what}", path.display()));
+    let mut lines = text.split_inclusive('\n');
+    let header: Vec<&str> = lines
+        .next()
+        .map(|h| h.trim_end().split(',').collect())
+        .unwrap_or_default();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .ok_or_else(|| bad(format!("no column {name} in the header")))
+    };
+    let names = [
+        "tap",
+        "level",
+        "gamma",
+        "branch",
+        "phi",
+        "box_y",
+        "box_vy",
+        "box_phase",
+        "step",
+        "quiet_steps",
+        "rng_state",
+        "rng_inc",
+        "bodies_end",
+        "contacts_end",
+        "hash",
+    ];
+    let at: Vec<usize> = names.iter().map(|n| col(n)).collect::<Result<_, _>>()?;
+    let mut rows: Vec<IndexRow> = Vec::new();
+    for (k, raw) in lines.enumerate() {
+        if !raw.ends_with('\n') {
+            break; // torn by a kill: the tap is redone
+        }
+        let line = raw.trim_end().to_string();
+        let f: Vec<&str> = line.split(',').collect();
+        let row_bad = || bad(format!("row {} cannot be read: {line:?}", k + 1));
+        let get = |i: usize| f.get(at[i]).copied().ok_or_else(row_bad);
+        let num = |i: usize| get(i)?.parse::<f64>().map_err(|_| row_bad());
+        let int = |i: usize| get(i)?.parse::<u64>().map_err(|_| row_bad());
+        let (b0, c0) = rows
+            .last()
+            .map_or((0, 0), |r| (r.bodies.end, r.contacts.end));
+        let row = IndexRow {
+            tap: int(0)?,
+            level: get(1)?.parse().map_err(|_| row_bad())?,
+            gamma: num(2)?,
+            branch: get(3)?.to_string(),
+            phi: num(4)?,
+            box_y: num(5)?,
+            box_vy: num(6)?,
+            box_phase: get(7)?.parse().map_err(|_| row_bad())?,
+            step: int(8)?,
+            quiet_steps: get(9)?.parse().map_err(|_| row_bad())?,
+            rng: (int(10)?, int(11)?),
+            bodies: b0..int(12)?,
+            contacts: c0..int(13)?,
+            hash: get(14)?.to_string(),
+            line: line.clone(),
+        };
+        if rows.last().is_some_and(|r| r.tap >= row.tap)
+            || row.bodies.end <= b0
+            || row.contacts.end <= c0
+        {
+            return Err(bad(format!(
+                "row {} (tap {}) is out of order",
+                k + 1,
+                row.tap
+            )));
+        }
+        rows.push(row);
+    }
+    Ok(rows)
+}
+
+/// One particle of a stored state.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BodyRow {
+    pub body: usize,
+    pub sides: u32,
+    pub x: f64,
+    pub y: f64,
+    pub angle: f64,
+    pub cos: f64,
+    pub sin: f64,
+    pub vx: f64,
+    pub vy: f64,
+    pub omega: f64,
+}
+
+/// One contact point of a stored state.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ContactRow {
+    pub a: u32,
+    /// The other particle, or −1 floor, −2 left wall, −3 right wall.
+    pub b: i64,
+    pub point: u8,
+    pub id: u16,
+    pub x: f64,
+    pub y: f64,
+    pub nx: f64,
+    pub ny: f64,
+    pub separation: f64,
+    pub normal_impulse: f64,
+    pub tangent_impulse: f64,
+    pub normal_force: f64,
+    pub tangent_force: f64,
+}
+
+/// The states of a run directory, to read.
+pub struct States {
+    dir: PathBuf,
+    pub rows: Vec<IndexRow>,
+}
+
+/// One stored tap.
+#[derive(Clone, Debug)]
+pub struct StoredState {
+    pub row: IndexRow,
+    pub bodies: Vec<BodyRow>,
+    pub contacts: Vec<ContactRow>,
+}
+
+/// The stored states of the run in `run`, or an error saying it stores none.
+pub fn read(run: &Path) -> Result<States, RunError> {
+    let dir = dir_of(run);
+    let index = dir.join(INDEX_FILE);
+    if !index.exists() {
+        return Err(RunError::Input(format!(
+            "{} stores no states (no {}); run it with [output] states = {{ every = K }} in its scene (or polytap run --states-every K)",
+            run.display(),
+            index.display()
+        )));
+    }
+    Ok(States {
+        rows: read_index(&index)?,
+        dir,
+    })
+}
+
+/// The CSV rows of the gzip member at `range` of `path`, header dropped.
+fn member_rows(
+    path: &Path,
+    range: &std::ops::Range<u64>,
+    header: &str,
+) -> Result<Vec<Vec<String>>, RunError> {
+    let mut f = File::open(path).map_err(|e| io_failed("cannot open", path, e))?;
+    f.seek(SeekFrom::Start(range.start))
+        .map_err(|e| io_failed("cannot read", path, e))?;
+    let mut raw = vec![0u8; (range.end - range.start) as usize];
+    f.read_exact(&mut raw)
+        .map_err(|e| io_failed("cannot read", path, e))?;
+    let mut text = String::new();
+    flate2::read::GzDecoder::new(&raw[..])
+        .read_to_string(&mut text)
+        .map_err(|e| {
+            RunError::Input(format!(
+                "{}: a stored tap cannot be read: {e}",
+                path.display()
+            ))
+        })?;
+    Ok(text
+        .lines()
+        .filter(|l| *l != header)
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect())
+}
+
+impl States {
+    /// The stored taps, in order.
+    pub fn taps(&self) -> Vec<u64> {
+        self.rows.iter().map(|r| r.tap).collect()
+    }
+
+    /// The state stored after tap `tap`, or an error listing what is stored.
+    pub fn state(&self, tap: u64) -> Result<StoredState, RunError> {
+        let Some(row) = self.rows.iter().find(|r| r.tap == tap) else {
+            let taps = self.taps();
+            return Err(RunError::Input(format!(
+                "tap {tap} is not stored (stored: {})",
+                describe(&taps)
+            )));
+        };
+        let path = self.dir.join(BODIES_FILE);
+        let bad = |p: &Path| RunError::Input(format!("{}: tap {tap} cannot be read", p.display()));
+        let f = |v: &[String], i: usize| v.get(i).and_then(|s| s.parse::<f64>().ok());
+        let bodies = member_rows(&path, &row.bodies, BODIES_HEADER)?
+            .iter()
+            .map(|v| {
+                Some(BodyRow {
+                    body: v.get(1)?.parse().ok()?,
+                    sides: v.get(2)?.parse().ok()?,
+                    x: f(v, 3)?,
+                    y: f(v, 4)?,
+                    angle: f(v, 5)?,
+                    cos: f(v, 6)?,
+                    sin: f(v, 7)?,
+                    vx: f(v, 8)?,
+                    vy: f(v, 9)?,
+                    omega: f(v, 10)?,
+                })
+            })
+            .collect::<Option<Vec<_>>>()
+            .ok_or_else(|| bad(&path))?;
+        let cpath = self.dir.join(CONTACTS_FILE);
+        let contacts = member_rows(&cpath, &row.contacts, CONTACTS_HEADER)?
+            .iter()
+            .map(|v| {
+                Some(ContactRow {
+                    a: v.get(1)?.parse().ok()?,
+                    b: v.get(2)?.parse().ok()?,
+                    point: v.get(3)?.parse().ok()?,
+                    id: v.get(4)?.parse().ok()?,
+                    x: f(v, 5)?,
+                    y: f(v, 6)?,
+                    nx: f(v, 7)?,
+                    ny: f(v, 8)?,
+                    separation: f(v, 9)?,
+                    normal_impulse: f(v, 10)?,
+                    tangent_impulse: f(v, 11)?,
+                    normal_force: f(v, 12)?,
+                    tangent_force: f(v, 13)?,
+                })
+            })
+            .collect::<Option<Vec<_>>>()
+            .ok_or_else(|| bad(&cpath))?;
+        Ok(StoredState {
+            row: row.clone(),
+            bodies,
+            contacts,
+        })
+    }
+}
+
+/// "0, 10, 20 … 600 (61 taps)".
+fn describe(taps: &[u64]) -> String {
+    match taps {
+        [] => "none".into(),
+        [a] => a.to_string(),
+        [a, b] => format!("{a}, {b}"),
+        [a, b, .., z] => format!("{a}, {b} … {z} ({} taps)", taps.len()),
+    }
+}
+
+fn bits<S: Scalar>(x: f64) -> u64 {
+    u64::from_le_bytes(S::from_f64(x).to_le_bytes())
+}
+
+impl StoredState {
+    /// The checkpoint this state is (for `Session::restore` of the run's scene): the world bit
+    /// for bit, the taps done and the RNG. The preparation's counts are not stored (they shape
+    /// nothing) and read as 0.
+    pub fn checkpoint<S: Scalar>(&self, scene_toml: String) -> Result<CheckpointData, RunError> {
+        let bodies = self
+            .bodies
+            .iter()
+            .map(|b| BodySnapshot {
+                shape: 0,
+                x: bits::<S>(b.x),
+                y: bits::<S>(b.y),
+                cos: bits::<S>(b.cos),
+                sin: bits::<S>(b.sin),
+                vx: bits::<S>(b.vx),
+                vy: bits::<S>(b.vy),
+                angvel: bits::<S>(b.omega),
+            })
+            .collect();
+        let mut contacts: Vec<ContactSnapshot> = Vec::new();
+        for c in &self.contacts {
+            let other = other_of_column(c.b).ok_or_else(|| {
+                RunError::Input(format!(
+                    "states: tap {}: contact b = {} is neither a particle nor a wall (-1, -2, -3)",
+                    self.row.tap, c.b
+                ))
+            })?;
+            let p = PointSnapshot {
+                id: c.id,
+                normal_impulse: bits::<S>(c.normal_impulse),
+                tangent_impulse: bits::<S>(c.tangent_impulse),
+            };
+            match contacts.last_mut() {
+                Some(last) if c.point > 0 && last.a == c.a && last.other == other => {
+                    last.points.push(p)
+                }
+                _ => contacts.push(ContactSnapshot {
+                    a: c.a,
+                    other,
+                    points: vec![p],
+                }),
+            }
+        }
+        let r = &self.row;
+        Ok(CheckpointData {
+            scene_toml,
+            taps_done: r.tap,
+            preparation_steps: 0,
+            preparation_settled: true,
+            rng_state: r.rng.0,
+            rng_inc: r.rng.1,
+            world: WorldSnapshot {
+                scalar: S::NAME.into(),
+                bodies,
+                box_y: bits::<S>(r.box_y),
+                box_vy: bits::<S>(r.box_vy),
+                box_phase: r.box_phase,
+                step: r.step,
+                quiet_steps: r.quiet_steps,
+                contacts,
+            },
+        })
+    }
+}

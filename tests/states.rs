@@ -1,0 +1,272 @@
+//! Contract: the microstates a run stores (`[output] states`, `rundir::states`) are
+//! - the same bytes whether the run went through uninterrupted, was stopped and resumed, or
+//!   was killed after storing states its checkpoint does not cover, with a torn member and a
+//!   torn index row left behind;
+//! - the run's states bit for bit: each stored state restores to the hash taps.csv has for
+//!   that tap, and tapping on from it gives taps.csv's next hash (both scalars);
+//! - the resting forces: the contact forces of a resting column of disks, read back from
+//!   contacts.csv.gz, carry the column's weight (the floor all K disks, the contact above
+//!   disk k the K − k disks above it).
+#![allow(clippy::float_arithmetic)]
+
+mod common;
+
+use common::scratch;
+use polytap::collide::Pose;
+use polytap::config::WorldConfig;
+use polytap::num::{Fx, Rot, Scalar, ScalarKind, Vec2};
+use polytap::protocol::session::TapEnd;
+use polytap::run::{self, RunEnd, RunOptions};
+use polytap::rundir::states::{self, BODIES_FILE, CONTACTS_FILE, INDEX_FILE, STATES_DIR};
+use polytap::rundir::{CHECKPOINT_FILE, TAPS_FILE, taps};
+use polytap::scene::{Scene, StatesOutput, ValidScene};
+use polytap::shape::{Shape, ShapeKind};
+use polytap::state::state_hash;
+use polytap::world::{BodyInit, World};
+use std::io::Write;
+use std::path::Path;
+
+/// The tiny preset (30 pentagons, 6 taps) storing every `every`-th state.
+fn scene(every: i64, checkpoint_every: i64, scalar: ScalarKind) -> ValidScene {
+    let mut s = Scene::preset("tiny").unwrap().into_scene();
+    s.scalar = scalar;
+    s.output.states = Some(StatesOutput { every });
+    s.protocol.checkpoint_every = checkpoint_every;
+    s.check().unwrap()
+}
+
+fn opts(stop_after: Option<u64>) -> RunOptions {
+    RunOptions {
+        quiet: true,
+        stop_after,
+        ..Default::default()
+    }
+}
+
+fn states_files(dir: &Path) -> Vec<Vec<u8>> {
+    [INDEX_FILE, BODIES_FILE, CONTACTS_FILE]
+        .iter()
+        .map(|f| std::fs::read(dir.join(STATES_DIR).join(f)).unwrap())
+        .collect()
+}
+
+fn append(path: &Path, bytes: &[u8]) {
+    std::fs::OpenOptions::new()
+        .append(true)
+        .open(path)
+        .unwrap()
+        .write_all(bytes)
+        .unwrap();
+}
+
+#[test]
+fn killed_and_resumed_runs_store_the_same_states() {
+    for (every, ckpt) in [(1, 1), (2, 3)] {
+        let s = scene(every, ckpt, ScalarKind::Fixed);
+        let name = |what: &str| format!("{what}-every{every}-ckpt{ckpt}");
+        let whole = scratch("states", &name("whole"));
+        assert_eq!(
+            run::start(&s, &whole, &opts(None)).unwrap(),
+            RunEnd::Finished
+        );
+        let expected = states_files(&whole);
+        let stored = states::read(&whole).unwrap().taps();
+        let want: Vec<u64> = states::stored_taps(every as u64, 6).collect();
+        assert_eq!(stored, want);
+
+        // Stopped cleanly after tap 3 (a checkpoint there), then resumed.
+        let stopped = scratch("states", &name("stopped"));
+        assert_eq!(
+            run::start(&s, &stopped, &opts(Some(3))).unwrap(),
+            RunEnd::Interrupted
+        );
+        assert_eq!(
+            run::resume(&stopped, &opts(None)).unwrap(),
+            RunEnd::Finished
+        );
+        assert_eq!(states_files(&stopped), expected, "stopped and resumed");
+
+        // Killed: the states of taps 3 and 4 were stored but the checkpoint is still the one
+        // of tap 2 (as when a run dies between checkpoints), and the process died inside the
+        // next tap's writes — half a gzip member in each .csv.gz, half an index row.
+        let killed = scratch("states", &name("killed"));
+        assert_eq!(
+            run::start(&s, &killed, &opts(Some(2))).unwrap(),
+            RunEnd::Interrupted
+        );
+        let ckpt_at_2 = std::fs::read(killed.join(CHECKPOINT_FILE)).unwrap();
+        let taps_at_2 = std::fs::read(killed.join(TAPS_FILE)).unwrap();
+        assert_eq!(
+            run::resume(&killed, &opts(Some(4))).unwrap(),
+            RunEnd::Interrupted
+        );
+        std::fs::write(killed.join(CHECKPOINT_FILE), ckpt_at_2).unwrap();
+        std::fs::write(killed.join(TAPS_FILE), taps_at_2).unwrap();
+        let sd = killed.join(STATES_DIR);
+        let bodies = std::fs::read(sd.join(BODIES_FILE)).unwrap();
+        append(&sd.join(BODIES_FILE), &bodies[..bodies.len() / 3]);
+        append(&sd.join(CONTACTS_FILE), &[0x1f, 0x8b, 8, 0, 0]);
+        append(&sd.join(INDEX_FILE), b"5,1,2.0000,down,0.61");
+        assert_eq!(run::resume(&killed, &opts(None)).unwrap(), RunEnd::Finished);
+        assert_eq!(states_files(&killed), expected, "killed and resumed");
+    }
+}
+
+#[test]
+fn a_lost_stored_tap_is_refused_on_resume() {
+    let s = scene(1, 1, ScalarKind::Fixed);
+    let dir = scratch("states", "lost");
+    assert_eq!(
+        run::start(&s, &dir, &opts(Some(3))).unwrap(),
+        RunEnd::Interrupted
+    );
+    // Cut the index after tap 1: taps 2 and 3 are gone but the checkpoint is at 3.
+    let index = dir.join(STATES_DIR).join(INDEX_FILE);
+    let text = std::fs::read_to_string(&index).unwrap();
+    let kept: String = text.lines().take(3).map(|l| format!("{l}\n")).collect();
+    std::fs::write(&index, kept).unwrap();
+    let e = run::resume(&dir, &opts(None)).unwrap_err().to_string();
+    assert!(
+        e.contains("taps 2, 3 are missing") && e.contains("--force"),
+        "{e}"
+    );
+}
+
+/// Every stored state restores to the hash taps.csv has for its tap, and the next tap from it
+/// gives the next row's hash.
+fn replays<S: Scalar>(scalar: ScalarKind) {
+    let s = scene(1, 2, scalar);
+    let dir = scratch("states", &format!("replay-{}", S::NAME));
+    assert_eq!(run::start(&s, &dir, &opts(None)).unwrap(), RunEnd::Finished);
+    let rows = taps::read(&dir).unwrap();
+    let hash_of = |t: u64| rows.iter().find(|r| r.tap == t).unwrap().hash.clone();
+    let stored = states::read(&dir).unwrap();
+    assert_eq!(stored.taps(), vec![0, 1, 2, 3, 4, 5, 6]);
+    for &t in &stored.taps() {
+        let state = stored.state(t).unwrap();
+        assert_eq!(state.bodies.len(), 30);
+        let mut session = s.session::<S>().unwrap();
+        session
+            .restore(&state.checkpoint::<S>(s.to_toml()).unwrap())
+            .unwrap();
+        let h = session.hash().to_string();
+        assert_eq!(h, state.row.hash, "{}: tap {t}: the index's hash", S::NAME);
+        if t > 0 {
+            assert_eq!(
+                h,
+                hash_of(t),
+                "{}: tap {t} restores to taps.csv's hash",
+                S::NAME
+            );
+        }
+        if t < 6 {
+            let TapEnd::Tap(r) = session.tap(None).unwrap() else {
+                panic!("tap {} did not run", t + 1)
+            };
+            assert_eq!(
+                r.hash.to_string(),
+                hash_of(t + 1),
+                "{}: tap {} replayed from tap {t}'s state",
+                S::NAME,
+                t + 1
+            );
+        }
+    }
+}
+
+#[test]
+fn stored_states_replay_to_the_hashes_of_taps_csv() {
+    replays::<Fx>(ScalarKind::Fixed);
+    replays::<f64>(ScalarKind::F64);
+}
+
+const K: usize = 10;
+
+/// K disks (r = 1, m = 1, g = 1) stacked in a box too narrow for a second column
+/// (`tests/force_moment.rs` draws the same column).
+fn column<S: Scalar>(config: WorldConfig<S>) -> World<S> {
+    let mut config = config;
+    config.container.width = S::from_f64(2.5);
+    let shape = Shape::from_kind(ShapeKind::Disk, S::ONE, S::ZERO).unwrap();
+    let bodies: Vec<BodyInit<S>> = (0..K)
+        .map(|k| BodyInit {
+            shape: 0,
+            pose: Pose::new(
+                Vec2::new(S::from_f64(1.25), S::from_f64(1.02 + 2.01 * k as f64)),
+                Rot::IDENTITY,
+            ),
+            vel: Vec2::ZERO,
+            angvel: S::ZERO,
+        })
+        .collect();
+    World::new(config, vec![shape], &bodies).unwrap()
+}
+
+fn column_forces<S: Scalar>(config: WorldConfig<S>, what: &str) {
+    let mut w = column(config);
+    common::settle(&mut w, 20_000);
+    // Held awake until the impulses are the static weights (`tests/force_moment.rs`).
+    w.set_sleep(false);
+    for _ in 0..4000 {
+        w.step().unwrap();
+    }
+    let dir = scratch(
+        "states",
+        &format!("column-{}", what.replace([' ', ','], "")),
+    );
+    let mut out = states::StatesWriter::open(&dir, 1, None).unwrap();
+    out.append(&states::TapInfo::deposit(&w, state_hash(&w)), &w, (0, 0))
+        .unwrap();
+    out.sync().unwrap();
+    let state = states::read(&dir).unwrap().state(0).unwrap();
+    // The disks in order of height; the force each contact carries (on its b side, along n).
+    let mut order: Vec<usize> = (0..K).collect();
+    order.sort_by(|&i, &j| state.bodies[i].y.total_cmp(&state.bodies[j].y));
+    let mut floor = 0.0;
+    let mut carried = vec![0.0; K]; // by the contact above the k-th disk from the bottom
+    for c in &state.contacts {
+        // n points from a to b; the force on b along n is normal_force (compression > 0).
+        let f = c.normal_force;
+        assert!(
+            (c.normal_impulse / f - polytap::measure::impulse_time(&w)).abs() < 1e-9,
+            "{what}: force = impulse / the time it acts over"
+        );
+        match c.b {
+            -1 => floor += f,
+            -2 | -3 => assert!(f.abs() < 1e-6, "{what}: a wall pushes with {f}"),
+            b => {
+                let (lo, hi) = (c.a as usize, b as usize);
+                let below = if state.bodies[lo].y < state.bodies[hi].y {
+                    lo
+                } else {
+                    hi
+                };
+                let k = order.iter().position(|&i| i == below).unwrap();
+                carried[k] += f;
+            }
+        }
+    }
+    assert!(
+        (floor - K as f64).abs() < 1e-4 * K as f64,
+        "{what}: the floor carries {floor}, the column weighs {K}"
+    );
+    for (k, &f) in carried[..K - 1].iter().enumerate() {
+        let above = (K - 1 - k) as f64;
+        assert!(
+            (f - above).abs() < 1e-4 * K as f64,
+            "{what}: the contact above disk {k} carries {f}, the disks above weigh {above}"
+        );
+    }
+    println!("{what}: floor {floor:.6} (K = {K}); contacts {carried:.5?}");
+}
+
+#[test]
+fn a_resting_columns_stored_forces_carry_its_weight() {
+    column_forces(WorldConfig::<Fx>::paper(Fx::ONE), "Fx, Box2D 2.x");
+    column_forces(WorldConfig::<f64>::paper(1.0), "f64, Box2D 2.x");
+    let soft = |c: WorldConfig<Fx>| WorldConfig {
+        solver: c.solver.soft_step(),
+        ..c
+    };
+    column_forces(soft(WorldConfig::<Fx>::paper(Fx::ONE)), "Fx, soft step");
+}
