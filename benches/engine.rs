@@ -2,7 +2,9 @@
 //! collide per shape pair (random touching directions; resting-like face-to-face pairs), one
 //! world step of a settled 500-particle pile (N = 3, 6, 14, 20 and disks, in `Fx` and f64,
 //! with each solver: `fixed`/`f64` the paper's Box2D 2.x, `*_soft` the soft step; sleeping
-//! off), and one complete tap of 500 pentagons at Γ = 2 and Γ = 10 with each solver.
+//! off), one complete tap of 500 pentagons at Γ = 2 and Γ = 10 with each solver, and the
+//! cost of storing one microstate of that pile (`rundir::states`: compress, append, sync —
+//! what `[output] states = { every = 1 }` adds to each tap).
 //!
 //! `cargo bench --bench engine`; results and how to read them: docs/performance.md.
 
@@ -251,5 +253,40 @@ fn one_tap(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, collide_pairs, collide_faces, world_step, one_tap);
+fn store_state(c: &mut Criterion) {
+    use polytap::rundir::states::{StatesWriter, TapInfo};
+    let mut g = c.benchmark_group("states_500_pentagons");
+    g.sample_size(20);
+    let dir = std::env::temp_dir().join(format!("polytap-bench-states-{}", std::process::id()));
+    for (soft, solver) in [(false, ""), (true, "_soft")] {
+        let w = settled::<Fx>(ShapeKind::Polygon(5), soft);
+        let info = TapInfo::deposit(&w, polytap::state::state_hash(&w));
+        g.bench_function(
+            BenchmarkId::new(format!("fixed{solver}"), "append_sync"),
+            |b| {
+                b.iter_batched(
+                    // A fresh, empty states directory each time (not timed).
+                    || StatesWriter::open(&dir, 1, None).unwrap(),
+                    |mut out| {
+                        out.append(&info, &w, (0, 0)).unwrap();
+                        out.sync().unwrap();
+                        out
+                    },
+                    criterion::BatchSize::PerIteration,
+                )
+            },
+        );
+    }
+    g.finish();
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+criterion_group!(
+    benches,
+    collide_pairs,
+    collide_faces,
+    world_step,
+    one_tap,
+    store_state
+);
 criterion_main!(benches);

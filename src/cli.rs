@@ -86,13 +86,35 @@ enum Command {
         /// The run directory.
         dir: PathBuf,
     },
-    /// Draw a pile: a run directory's last checkpoint, or a checkpoint file.
+    /// Draw a pile (a run directory's last checkpoint, a checkpoint file, or with --tap a
+    /// stored state), its force network (--forces), or a movie of one tap (--movie).
     Render {
         /// A run directory or a checkpoint file.
         source: PathBuf,
-        /// The picture to write (.svg or .png).
+        /// The picture to write (.svg or .png), or the movie (an animated .png, or .mp4 with
+        /// ffmpeg on PATH).
         #[arg(long)]
         out: PathBuf,
+        /// The stored state after this tap (the run's states/); with --movie, the tap to
+        /// replay (from the state stored before it).
+        #[arg(long)]
+        tap: Option<u64>,
+        /// Draw the contact force network: lines between the centres in contact, width ∝
+        /// normal force.
+        #[arg(long)]
+        forces: bool,
+        /// Replay tap --tap from the stored states, bit-exactly, as an animation.
+        #[arg(long)]
+        movie: bool,
+        /// Colour particles by "contacts" (the picture's default) or "speed" (the movie's).
+        #[arg(long)]
+        colour: Option<String>,
+        /// Movie: about this many frames over the tap (2 to 2000).
+        #[arg(long, default_value_t = 120)]
+        frames: u32,
+        /// Movie: frames per second (1 to 100).
+        #[arg(long, default_value_t = 20)]
+        fps: u32,
     },
 }
 
@@ -437,14 +459,16 @@ pub fn main() -> i32 {
                 RunStatus::NotStarted | RunStatus::Partial { .. } => EXIT_INTERRUPTED,
             }
         }
-        Command::Render { source, out } => match crate::report::pile::render(&source, &out) {
-            Ok(()) => {
-                say!("wrote {}", out.display());
-                EXIT_OK
-            }
-            Err(RunError::Input(m)) => fail(EXIT_USAGE, m),
-            Err(RunError::Failed(m)) => fail(EXIT_FAILED, m),
-        },
+        Command::Render {
+            source,
+            out,
+            tap,
+            forces,
+            movie,
+            colour,
+            frames,
+            fps,
+        } => render_command(source, out, tap, forces, movie, colour, frames, fps),
     }
 }
 
@@ -815,6 +839,70 @@ pub fn install_stop_handler() -> Arc<AtomicBool> {
 }
 
 /// `polytap run` (long, but its flags applied to the scene one by one).
+/// `polytap render`: a picture, or with `--movie` an animation of one tap.
+#[allow(clippy::too_many_arguments)]
+fn render_command(
+    source: PathBuf,
+    out: PathBuf,
+    tap: Option<u64>,
+    forces: bool,
+    movie: bool,
+    colour: Option<String>,
+    frames: u32,
+    fps: u32,
+) -> i32 {
+    use crate::report::pile::{self, Colouring};
+    let default = if movie {
+        Colouring::Speed
+    } else {
+        Colouring::Contacts
+    };
+    let colouring = match colour.as_deref().map(Colouring::parse).transpose() {
+        Ok(c) => c.unwrap_or(default),
+        Err(e) => return fail(EXIT_USAGE, e),
+    };
+    let result = if movie {
+        let Some(tap) = tap else {
+            return fail(
+                EXIT_USAGE,
+                "--movie replays one tap: give --tap N (a tap the run has done, after a stored state)",
+            );
+        };
+        let req = crate::report::movie::MovieRequest {
+            run: source,
+            tap,
+            out: out.clone(),
+            colouring,
+            forces,
+            frames,
+            fps,
+        };
+        crate::report::movie::movie(&req).map(|m| {
+            format!(
+                "wrote {}: tap {tap} replayed from the state after tap {} ({} steps, bit-exact: its hash matches taps.csv), {} frames of {}×{} px, {} kB",
+                out.display(),
+                m.from_tap,
+                m.steps,
+                m.frames,
+                m.size.0,
+                m.size.1,
+                m.bytes.div_ceil(1000)
+            )
+        })
+    } else {
+        pile::render(&source, tap, forces, colouring, &out)
+            .map(|()| format!("wrote {}", out.display()))
+    };
+    match result {
+        Ok(m) => {
+            say!("{m}");
+            EXIT_OK
+        }
+        Err(RunError::Input(m)) => fail(EXIT_USAGE, m),
+        Err(RunError::Failed(m)) => fail(EXIT_FAILED, m),
+    }
+}
+
 fn run_command(a: RunArgs) -> i32 {
     let max_wall = match a.max_wall.as_deref().map(parse_duration).transpose() {
         Ok(d) => d,

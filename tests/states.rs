@@ -270,3 +270,197 @@ fn a_resting_columns_stored_forces_carry_its_weight() {
     };
     column_forces(soft(WorldConfig::<Fx>::paper(Fx::ONE)), "Fx, soft step");
 }
+
+/// The PNG chunks of `bytes`: (type, data).
+fn chunks(bytes: &[u8]) -> Vec<(String, Vec<u8>)> {
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    let mut at = 8;
+    let mut out = Vec::new();
+    while at + 8 <= bytes.len() {
+        let len = u32::from_be_bytes(bytes[at..at + 4].try_into().unwrap()) as usize;
+        let kind = String::from_utf8_lossy(&bytes[at + 4..at + 8]).into_owned();
+        out.push((kind, bytes[at + 8..at + 8 + len].to_vec()));
+        at += 12 + len;
+    }
+    out
+}
+
+fn polytap(args: &[&str]) -> std::process::Output {
+    common::bin().args(args).output().unwrap()
+}
+
+/// A tiny run storing every state, through the command line.
+fn tiny_run(name: &str) -> std::path::PathBuf {
+    let dir = common::scratch_path("states-cli", name);
+    let d = dir.to_str().unwrap();
+    let o = polytap(&[
+        "run",
+        "--preset",
+        "tiny",
+        "--states-every",
+        "1",
+        "--quiet",
+        "--out",
+        d,
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    dir
+}
+
+#[test]
+fn render_draws_a_stored_state_with_its_force_network() {
+    let dir = tiny_run("forces");
+    let d = dir.to_str().unwrap();
+    let plain = dir.join("plain.png");
+    let forces = dir.join("forces.png");
+    for (out, extra) in [(&plain, None), (&forces, Some("--forces"))] {
+        let mut args = vec!["render", d, "--tap", "4", "--out", out.to_str().unwrap()];
+        args.extend(extra);
+        let o = polytap(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    // The force lines are drawn in one colour (150, 20, 20): many such pixels with --forces,
+    // none without.
+    let count_lines = |p: &Path| {
+        let decoder = png::Decoder::new(std::fs::File::open(p).unwrap());
+        let mut reader = decoder.read_info().unwrap();
+        let mut buf = vec![0; reader.output_buffer_size()];
+        let info = reader.next_frame(&mut buf).unwrap();
+        let step = info.color_type.samples();
+        buf[..info.buffer_size()]
+            .chunks_exact(step)
+            .filter(|px| px[..3] == [150, 20, 20])
+            .count()
+    };
+    let (none, some) = (count_lines(&plain), count_lines(&forces));
+    assert!(
+        none < 50 && some > 2000,
+        "force-line pixels: {none} without, {some} with"
+    );
+    // Errors name the problem and what is allowed.
+    let o = polytap(&["render", d, "--tap", "99", "--out", plain.to_str().unwrap()]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && e.contains("tap 99 is not stored (stored: 0, 1 … 6 (7 taps))"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_movie_replays_a_tap_bit_exactly() {
+    let dir = tiny_run("movie");
+    let d = dir.to_str().unwrap();
+    let movie = dir.join("tap3.png");
+    let o = polytap(&[
+        "render",
+        d,
+        "--movie",
+        "--tap",
+        "3",
+        "--frames",
+        "30",
+        "--out",
+        movie.to_str().unwrap(),
+    ]);
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(said.contains("bit-exact"), "{said}");
+    // An APNG: acTL with the frame count, one fcTL per frame.
+    let c = chunks(&std::fs::read(&movie).unwrap());
+    let actl = &c.iter().find(|c| c.0 == "acTL").expect("an animated PNG").1;
+    let frames = u32::from_be_bytes(actl[..4].try_into().unwrap()) as usize;
+    assert!((20..=31).contains(&frames), "{frames} frames");
+    assert_eq!(c.iter().filter(|c| c.0 == "fcTL").count(), frames);
+    assert!(said.contains(&format!("{frames} frames")), "{said}");
+
+    // Through ffmpeg when it is on PATH: a stand-in ffmpeg receives the raw RGB frames.
+    let bin_dir = dir.join("fake-bin");
+    std::fs::create_dir_all(&bin_dir).unwrap();
+    let fake = bin_dir.join("ffmpeg");
+    std::fs::write(
+        &fake,
+        "#!/bin/sh\nif [ \"$1\" = -version ]; then exit 0; fi\nfor a; do last=$a; done\ncat > \"$last\"\n",
+    )
+    .unwrap();
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(&fake, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let mp4 = dir.join("tap3.mp4");
+    let path = format!(
+        "{}:{}",
+        bin_dir.display(),
+        std::env::var("PATH").unwrap_or_default()
+    );
+    let o = common::bin()
+        .env("PATH", path)
+        .args([
+            "render",
+            d,
+            "--movie",
+            "--tap",
+            "3",
+            "--frames",
+            "30",
+            "--out",
+            mp4.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let said = String::from_utf8_lossy(&o.stdout);
+    let size = said
+        .split(" frames of ")
+        .nth(1)
+        .unwrap()
+        .split(" px")
+        .next()
+        .unwrap();
+    let (w, h) = size.split_once('×').unwrap();
+    let (w, h): (u64, u64) = (w.parse().unwrap(), h.parse().unwrap());
+    assert_eq!(w % 2 + h % 2, 0, "an even size for yuv420p");
+    let got = std::fs::metadata(&mp4).unwrap().len();
+    assert_eq!(
+        got,
+        frames as u64 * w * h * 3,
+        "ffmpeg got every frame, rgb24"
+    );
+
+    // A replay that does not reach taps.csv's hash is refused (here: an edited taps.csv).
+    let taps = dir.join("taps.csv");
+    let text = std::fs::read_to_string(&taps).unwrap();
+    let row = text.lines().nth(3).unwrap();
+    let hash = row.split(',').nth(9).unwrap();
+    std::fs::write(
+        &taps,
+        text.replace(hash, "00000000000000000000000000000000"),
+    )
+    .unwrap();
+    let o = polytap(&[
+        "render",
+        d,
+        "--movie",
+        "--tap",
+        "3",
+        "--out",
+        movie.to_str().unwrap(),
+    ]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && e.contains("does not reproduce the run"),
+        "{e}"
+    );
+    // What a movie needs.
+    let o = polytap(&["render", d, "--movie", "--out", movie.to_str().unwrap()]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("give --tap N"), "{e}");
+    let o = polytap(&[
+        "render",
+        d,
+        "--movie",
+        "--tap",
+        "2",
+        "--out",
+        dir.join("m.gif").to_str().unwrap(),
+    ]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("an animated .png, or an .mp4"), "{e}");
+}

@@ -1,6 +1,7 @@
-//! Reports: the paper's figures (`figures.rs`), the claim-by-claim summary (`summary.rs`) and
-//! pictures of a pile (`pile.rs`), all read from run directories — never from a live world
-//! during a run. Report code: f64 throughout.
+//! Reports: the paper's figures (`figures.rs`), the claim-by-claim summary (`summary.rs`),
+//! pictures of a pile and its force network (`pile.rs`) and movies of a tap (`movie.rs`),
+//! all read from run directories — never from a live world during a run (a movie replays its
+//! tap from a stored state). Report code: f64 throughout.
 //!
 //! Text in PNGs is drawn with DejaVu Sans, bundled in the binary (`assets/fonts/`, Bitstream
 //! Vera licence), so figures render the same on a machine with no fonts installed.
@@ -8,6 +9,7 @@
 
 pub mod anneal;
 pub mod figures;
+pub mod movie;
 pub mod pile;
 pub mod summary;
 

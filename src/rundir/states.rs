@@ -398,6 +398,8 @@ pub struct IndexRow {
     pub gamma: f64,
     pub branch: String,
     pub phi: f64,
+    /// The pile's height H above the floor (φ's slab is H/4 ≤ y < 3H/4).
+    pub height: f64,
     pub box_y: f64,
     pub box_vy: f64,
     pub box_phase: u8,
@@ -443,6 +445,7 @@ fn read_index(path: &Path) -> Result<Vec<IndexRow>, RunError> {
         "bodies_end",
         "contacts_end",
         "hash",
+        "height",
     ];
     let at: Vec<usize> = names.iter().map(|n| col(n)).collect::<Result<_, _>>()?;
     let mut rows: Vec<IndexRow> = Vec::new();
@@ -474,6 +477,7 @@ fn read_index(path: &Path) -> Result<Vec<IndexRow>, RunError> {
             bodies: b0..int(12)?,
             contacts: c0..int(13)?,
             hash: get(14)?.to_string(),
+            height: num(15)?,
             line: line.clone(),
         };
         if rows.last().is_some_and(|r| r.tap >= row.tap)
