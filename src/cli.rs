@@ -86,6 +86,18 @@ enum Command {
         /// The run directory.
         dir: PathBuf,
     },
+    /// Export a run's stored states (its states/) as extended XYZ, one frame per stored tap,
+    /// for OVITO, ASE and other particle viewers.
+    Export {
+        /// The run directory (run with --states-every K).
+        source: PathBuf,
+        /// The .xyz file to write.
+        #[arg(long)]
+        xyz: PathBuf,
+        /// Only these stored taps, e.g. 0,10,20 (default: all).
+        #[arg(long, value_delimiter = ',')]
+        taps: Option<Vec<u64>>,
+    },
     /// Draw a pile (a run directory's last checkpoint, a checkpoint file, or with --tap a
     /// stored state), its force network (--forces), or a movie of one tap (--movie).
     Render {
@@ -457,6 +469,16 @@ pub fn main() -> i32 {
                 RunStatus::Done { .. } => EXIT_OK,
                 RunStatus::Failed { .. } => EXIT_FAILED,
                 RunStatus::NotStarted | RunStatus::Partial { .. } => EXIT_INTERRUPTED,
+            }
+        }
+        Command::Export { source, xyz, taps } => {
+            match crate::report::xyz::export(&source, taps.as_deref(), &xyz) {
+                Ok(n) => {
+                    say!("wrote {n} frames into {}", xyz.display());
+                    EXIT_OK
+                }
+                Err(RunError::Input(m)) => fail(EXIT_USAGE, m),
+                Err(RunError::Failed(m)) => fail(EXIT_FAILED, m),
             }
         }
         Command::Render {

@@ -106,19 +106,38 @@ fn python_ready() -> bool {
 
 #[test]
 fn the_pages_run_and_python_agree_with_polytap() {
-    // The run command, as the page writes it, run in a scratch directory.
-    let sh = blocks("sh");
-    let cmd: Vec<&str> = sh[0].split_whitespace().collect();
-    assert_eq!(&cmd[..2], ["polytap", "run"], "{cmd:?}");
+    // Every command of the page's `sh` blocks, as written (comments dropped), in a scratch
+    // directory: the run first, then the exports.
     let root = common::scratch("analysis-doc", "root");
-    let o = common::bin()
-        .args(&cmd[1..])
-        .arg("--quiet")
-        .current_dir(&root)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let commands: Vec<Vec<&str>> = blocks("sh")
+        .iter()
+        .flat_map(|b| b.lines())
+        .map(|l| {
+            l.split('#')
+                .next()
+                .unwrap()
+                .split_whitespace()
+                .collect::<Vec<_>>()
+        })
+        .filter(|c| !c.is_empty())
+        .collect();
+    assert_eq!(&commands[0][..2], ["polytap", "run"], "{commands:?}");
+    assert!(commands.len() >= 3, "{commands:?}");
+    for cmd in &commands {
+        assert_eq!(cmd[0], "polytap", "{cmd:?}");
+        let o = common::bin()
+            .args(&cmd[1..])
+            .current_dir(&root)
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "{cmd:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
     let run = root.join("runs/squares");
+    assert!(run.join("states.xyz").exists() && root.join("last.xyz").exists());
 
     // The levels the page quotes.
     let rust = levels_in_rust(&run);

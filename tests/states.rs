@@ -464,3 +464,62 @@ fn a_movie_replays_a_tap_bit_exactly() {
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("an animated .png, or an .mp4"), "{e}");
 }
+
+#[test]
+fn stored_states_export_as_extended_xyz() {
+    let dir = tiny_run("xyz");
+    let xyz = dir.join("states.xyz");
+    let o = polytap(&[
+        "export",
+        dir.to_str().unwrap(),
+        "--xyz",
+        xyz.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&xyz).unwrap();
+    let stored = states::read(&dir).unwrap();
+    let mut lines = text.lines();
+    for t in stored.taps() {
+        let state = stored.state(t).unwrap();
+        assert_eq!(lines.next().unwrap(), "30");
+        let comment = lines.next().unwrap();
+        assert!(
+            comment.starts_with("Lattice=\"8 0 0 0 ")
+                && comment.contains("Properties=species:S:1:pos:R:3:velo:R:3:radius:R:1:sides:I:1:angle:R:1:orientation:R:4")
+                && comment.contains(&format!("Time={t} tap={t} ")),
+            "{comment}"
+        );
+        for b in &state.bodies {
+            let f: Vec<&str> = lines.next().unwrap().split(' ').collect();
+            assert_eq!(f.len(), 14, "{f:?}");
+            assert_eq!(f[0], "X");
+            let v: Vec<f64> = f[1..].iter().map(|x| x.parse().unwrap()).collect();
+            assert!((v[0] - b.x).abs() < 1e-8 && (v[1] - (b.y - state.row.box_y)).abs() < 1e-8);
+            assert_eq!((v[2], v[5], v[7] as u32), (0.0, 0.0, 5));
+            assert!((v[8] - b.angle).abs() < 1e-9);
+            // The quaternion is the rotation by `angle` about z.
+            let turn = 2.0 * v[11].atan2(v[12]);
+            let d = (turn - b.angle).rem_euclid(std::f64::consts::TAU);
+            assert!(
+                d.min(std::f64::consts::TAU - d) < 1e-8,
+                "{turn} vs {}",
+                b.angle
+            );
+            assert!((v[9].hypot(v[10]).hypot(v[11].hypot(v[12])) - 1.0).abs() < 1e-8);
+        }
+    }
+    assert!(lines.next().is_none());
+    let o = polytap(&[
+        "export",
+        dir.to_str().unwrap(),
+        "--xyz",
+        xyz.to_str().unwrap(),
+        "--taps",
+        "0,7",
+    ]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && e.contains("tap 7 is not stored"),
+        "{e}"
+    );
+}

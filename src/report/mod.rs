@@ -1,5 +1,6 @@
 //! Reports: the paper's figures (`figures.rs`), the claim-by-claim summary (`summary.rs`),
-//! pictures of a pile and its force network (`pile.rs`) and movies of a tap (`movie.rs`),
+//! pictures of a pile and its force network (`pile.rs`), movies of a tap (`movie.rs`) and the
+//! extended XYZ export of stored states (`xyz.rs`),
 //! all read from run directories — never from a live world during a run (a movie replays its
 //! tap from a stored state). Report code: f64 throughout.
 //!
@@ -12,6 +13,7 @@ pub mod figures;
 pub mod movie;
 pub mod pile;
 pub mod summary;
+pub mod xyz;
 
 use crate::protocol::schedule::Branch;
 pub use crate::rundir::levels::LevelRow;

@@ -212,7 +212,7 @@ fn member(text: &str) -> Vec<u8> {
     let mut gz = flate2::GzBuilder::new()
         .mtime(0)
         .operating_system(255)
-        .write(Vec::with_capacity(text.len() / 3), Compression::default());
+        .write(Vec::with_capacity(text.len() / 3), Compression::fast());
     gz.write_all(text.as_bytes())
         .and_then(|()| gz.try_finish())
         .expect("compressing into memory cannot fail");
