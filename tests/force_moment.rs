@@ -13,37 +13,14 @@
 mod common;
 
 use common::settle;
-use polytap::collide::Pose;
 use polytap::config::WorldConfig;
 use polytap::measure::{force_moment, packing_fraction, slab_stress};
-use polytap::num::{Fx, Rot, Scalar, Vec2};
-use polytap::shape::{Shape, ShapeKind};
-use polytap::world::{BodyInit, World};
+use polytap::num::{Fx, Scalar};
 
 const K: usize = 10;
 
-fn column<S: Scalar>(config: WorldConfig<S>) -> World<S> {
-    let mut config = config;
-    config.container.width = S::from_f64(2.5);
-    let shape = Shape::from_kind(ShapeKind::Disk, S::ONE, S::ZERO).unwrap();
-    let x = S::from_f64(1.25);
-    let bodies: Vec<BodyInit<S>> = (0..K)
-        .map(|k| BodyInit {
-            shape: 0,
-            // Touching-free by 0.01 r each, so the column falls a little and settles.
-            pose: Pose::new(
-                Vec2::new(x, S::from_f64(1.02 + 2.01 * k as f64)),
-                Rot::IDENTITY,
-            ),
-            vel: Vec2::ZERO,
-            angvel: S::ZERO,
-        })
-        .collect();
-    World::new(config, vec![shape], &bodies).unwrap()
-}
-
 fn check<S: Scalar>(config: WorldConfig<S>, what: &str) {
-    let mut w = column(config);
+    let mut w = common::disk_column(config, K);
     settle(&mut w, 20_000);
     let expected = (K * K) as f64; // K²·m·g·r with m = g = r = 1
     // The step the column fell asleep on: its impulses are within 1 % of the static weights

@@ -12,17 +12,14 @@
 mod common;
 
 use common::scratch;
-use polytap::collide::Pose;
 use polytap::config::WorldConfig;
-use polytap::num::{Fx, Rot, Scalar, ScalarKind, Vec2};
+use polytap::num::{Fx, Scalar, ScalarKind};
 use polytap::protocol::session::TapEnd;
 use polytap::run::{self, RunEnd, RunOptions};
 use polytap::rundir::states::{self, BODIES_FILE, CONTACTS_FILE, INDEX_FILE, STATES_DIR};
 use polytap::rundir::{CHECKPOINT_FILE, TAPS_FILE, taps};
 use polytap::scene::{Scene, StatesOutput, ValidScene};
-use polytap::shape::{Shape, ShapeKind};
 use polytap::state::state_hash;
-use polytap::world::{BodyInit, World};
 use std::io::Write;
 use std::path::Path;
 
@@ -182,28 +179,8 @@ fn stored_states_replay_to_the_hashes_of_taps_csv() {
 
 const K: usize = 10;
 
-/// K disks (r = 1, m = 1, g = 1) stacked in a box too narrow for a second column
-/// (`tests/force_moment.rs` draws the same column).
-fn column<S: Scalar>(config: WorldConfig<S>) -> World<S> {
-    let mut config = config;
-    config.container.width = S::from_f64(2.5);
-    let shape = Shape::from_kind(ShapeKind::Disk, S::ONE, S::ZERO).unwrap();
-    let bodies: Vec<BodyInit<S>> = (0..K)
-        .map(|k| BodyInit {
-            shape: 0,
-            pose: Pose::new(
-                Vec2::new(S::from_f64(1.25), S::from_f64(1.02 + 2.01 * k as f64)),
-                Rot::IDENTITY,
-            ),
-            vel: Vec2::ZERO,
-            angvel: S::ZERO,
-        })
-        .collect();
-    World::new(config, vec![shape], &bodies).unwrap()
-}
-
 fn column_forces<S: Scalar>(config: WorldConfig<S>, what: &str) {
-    let mut w = column(config);
+    let mut w = common::disk_column(config, K);
     common::settle(&mut w, 20_000);
     // Held awake until the impulses are the static weights (`tests/force_moment.rs`).
     w.set_sleep(false);

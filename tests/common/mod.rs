@@ -62,6 +62,27 @@ pub fn one_body<S: Scalar>(
     World::new(config, vec![shape], &[b]).unwrap()
 }
 
+/// `k` disks (r = 1) stacked on the floor of a box 2.5 wide, too narrow for a second column,
+/// each 0.01 r clear of the one below, so the column falls a little and settles
+/// (`tests/force_moment.rs`, `tests/states.rs`).
+pub fn disk_column<S: Scalar>(config: WorldConfig<S>, k: usize) -> World<S> {
+    let mut config = config;
+    config.container.width = S::from_f64(2.5);
+    let shape = Shape::from_kind(ShapeKind::Disk, S::ONE, S::ZERO).unwrap();
+    let bodies: Vec<BodyInit<S>> = (0..k)
+        .map(|i| BodyInit {
+            shape: 0,
+            pose: Pose::new(
+                Vec2::new(S::from_f64(1.25), S::from_f64(1.02 + 2.01 * i as f64)),
+                Rot::IDENTITY,
+            ),
+            vel: Vec2::ZERO,
+            angvel: S::ZERO,
+        })
+        .collect();
+    World::new(config, vec![shape], &bodies).unwrap()
+}
+
 /// Drop `kind` from rest with its lowest point `drop` above the floor; return the fastest
 /// downward speed before the first impact and the fastest upward speed after it.
 pub fn drop_test(config: WorldConfig<Fx>, kind: ShapeKind, drop: f64) -> (f64, f64) {
