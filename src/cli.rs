@@ -121,12 +121,12 @@ enum Command {
         /// Colour particles by "contacts" (the picture's default) or "speed" (the movie's).
         #[arg(long)]
         colour: Option<String>,
-        /// Movie: about this many frames over the tap (2 to 2000).
-        #[arg(long, default_value_t = 120)]
-        frames: u32,
-        /// Movie: frames per second (1 to 100).
-        #[arg(long, default_value_t = 20)]
-        fps: u32,
+        /// Movie: about this many frames over the tap (2 to 2000; default 120).
+        #[arg(long)]
+        frames: Option<u32>,
+        /// Movie: frames per second (1 to 100; default 20).
+        #[arg(long)]
+        fps: Option<u32>,
     },
 }
 
@@ -860,7 +860,6 @@ pub fn install_stop_handler() -> Arc<AtomicBool> {
     stop
 }
 
-/// `polytap run` (long, but its flags applied to the scene one by one).
 /// `polytap render`: a picture, or with `--movie` an animation of one tap.
 #[allow(clippy::too_many_arguments)]
 fn render_command(
@@ -870,8 +869,8 @@ fn render_command(
     forces: bool,
     movie: bool,
     colour: Option<String>,
-    frames: u32,
-    fps: u32,
+    frames: Option<u32>,
+    fps: Option<u32>,
 ) -> i32 {
     use crate::report::pile::{self, Colouring};
     let default = if movie {
@@ -883,6 +882,13 @@ fn render_command(
         Ok(c) => c.unwrap_or(default),
         Err(e) => return fail(EXIT_USAGE, e),
     };
+    if !movie && (frames.is_some() || fps.is_some()) {
+        return fail(
+            EXIT_USAGE,
+            "--frames and --fps are for a movie (allowed with --movie only)",
+        );
+    }
+    let (frames, fps) = (frames.unwrap_or(120), fps.unwrap_or(20));
     let result = if movie {
         let Some(tap) = tap else {
             return fail(
@@ -925,6 +931,7 @@ fn render_command(
     }
 }
 
+/// `polytap run` (long, but its flags applied to the scene one by one).
 fn run_command(a: RunArgs) -> i32 {
     let max_wall = match a.max_wall.as_deref().map(parse_duration).transpose() {
         Ok(d) => d,

@@ -75,7 +75,10 @@ impl OutputSection {
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "output.states: a table { every = K }, K a whole number of taps (1 to 100000000)"
+)]
 pub struct StatesOutput {
     /// Store the state after every `every`-th tap.
     pub every: i64,

@@ -158,6 +158,12 @@ fn the_pages_run_and_python_agree_with_polytap() {
         );
     }
 
+    // And its prose: no order at Γ ≥ 5.
+    assert!(DOC.contains("|q₄| < 0.2 at every Γ ≥ 5"));
+    for (l, (g, _, q, _)) in &rust {
+        assert!(*g < 5.0 || q.abs() < 0.2, "level {l}: Γ {g}, q4 {q}");
+    }
+
     if !python_ready() {
         assert!(
             std::env::var("POLYTAP_DOCS_PYTHON").as_deref() != Ok("require"),

@@ -224,13 +224,13 @@ fn column_forces<S: Scalar>(config: WorldConfig<S>, what: &str) {
         }
     }
     assert!(
-        (floor - K as f64).abs() < 1e-4 * K as f64,
+        (floor - K as f64).abs() < 1e-4,
         "{what}: the floor carries {floor}, the column weighs {K}"
     );
     for (k, &f) in carried[..K - 1].iter().enumerate() {
         let above = (K - 1 - k) as f64;
         assert!(
-            (f - above).abs() < 1e-4 * K as f64,
+            (f - above).abs() < 1e-4,
             "{what}: the contact above disk {k} carries {f}, the disks above weigh {above}"
         );
     }
@@ -340,8 +340,9 @@ fn a_movie_replays_a_tap_bit_exactly() {
         movie.to_str().unwrap(),
     ]);
     let said = String::from_utf8_lossy(&o.stdout);
+    // Success means the replay ended on taps.csv's hash (an edited hash is refused below).
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(said.contains("bit-exact"), "{said}");
+    assert!(said.contains("from the state after tap 2"), "{said}");
     // An APNG: acTL with the frame count, one fcTL per frame.
     let c = chunks(&std::fs::read(&movie).unwrap());
     let actl = &c.iter().find(|c| c.0 == "acTL").expect("an animated PNG").1;
@@ -429,6 +430,47 @@ fn a_movie_replays_a_tap_bit_exactly() {
     let o = polytap(&["render", d, "--movie", "--out", movie.to_str().unwrap()]);
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("give --tap N"), "{e}");
+    let o = polytap(&[
+        "render",
+        d,
+        "--frames",
+        "10",
+        "--out",
+        movie.to_str().unwrap(),
+    ]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("allowed with --movie only"), "{e}");
+    // With every 2nd state stored, tap 4 is replayed from tap 2's state through tap 3.
+    let sparse = common::scratch_path("states-cli", "movie-sparse");
+    let sp = sparse.to_str().unwrap();
+    let o = polytap(&[
+        "run",
+        "--preset",
+        "tiny",
+        "--states-every",
+        "2",
+        "--quiet",
+        "--out",
+        sp,
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = polytap(&[
+        "render",
+        sp,
+        "--movie",
+        "--tap",
+        "4",
+        "--frames",
+        "5",
+        "--out",
+        sparse.join("m.png").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        said.contains("tap 4 replayed from the state after tap 2"),
+        "{said}"
+    );
     let o = polytap(&[
         "render",
         d,

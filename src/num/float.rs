@@ -59,6 +59,9 @@ impl Scalar for f64 {
     fn from_le_bytes(bytes: [u8; 8]) -> Self {
         f64::from_bits(u64::from_le_bytes(bytes))
     }
+    fn parse_exact(text: &str) -> Option<Self> {
+        text.parse().ok()
+    }
     #[inline]
     fn sqrt(self) -> Self {
         if self <= 0.0 { 0.0 } else { f64::sqrt(self) }

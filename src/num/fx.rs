@@ -270,6 +270,10 @@ impl Scalar for Fx {
         Fx::from_bits(i64::from_le_bytes(bytes))
     }
 
+    fn parse_exact(text: &str) -> Option<Self> {
+        text.parse::<I32F32>().ok().map(Fx)
+    }
+
     #[inline]
     fn sqrt(self) -> Self {
         if self <= Fx::ZERO {

@@ -96,6 +96,10 @@ pub trait Scalar:
     fn to_le_bytes(self) -> [u8; 8];
     /// Inverse of [`Scalar::to_le_bytes`].
     fn from_le_bytes(bytes: [u8; 8]) -> Self;
+    /// The value a decimal written by `Display` stands for: `Display` prints the shortest
+    /// decimal that this reads back to the same bits (Q32.32: `fixed`'s round-to-nearest
+    /// parse; f64: Rust's). `None` for text that is not a number in range. Files only.
+    fn parse_exact(text: &str) -> Option<Self>;
 
     /// Square root of a non-negative value (0 for negative input). Not for inner loops in `Fx`.
     fn sqrt(self) -> Self;

@@ -93,14 +93,18 @@ struct Shot {
 
 fn film<S: Scalar>(scene: &ValidScene, req: &MovieRequest) -> Result<Movie, RunError> {
     let rows = taps::read(&req.run)?;
-    let done = rows.len() as u64;
-    if req.tap == 0 || req.tap > done {
-        return Err(RunError::Input(format!(
-            "--tap {}: the run has done taps 1 to {done}; a movie replays one of them",
-            req.tap
-        )));
-    }
-    let row = &rows[(req.tap - 1) as usize];
+    let Some(row) = rows.iter().find(|r| r.tap == req.tap && req.tap > 0) else {
+        return Err(RunError::Input(match rows.last() {
+            None => format!(
+                "--tap {}: the run has done no taps yet; a movie replays one of them",
+                req.tap
+            ),
+            Some(last) => format!(
+                "--tap {}: the run has done taps 1 to {}; a movie replays one of them",
+                req.tap, last.tap
+            ),
+        }));
+    };
     let stored = states::read(&req.run)?;
     let Some(from) = stored.taps().into_iter().filter(|&t| t < req.tap).max() else {
         return Err(RunError::Input(format!(
@@ -116,7 +120,13 @@ fn film<S: Scalar>(scene: &ValidScene, req: &MovieRequest) -> Result<Movie, RunE
         .map_err(|e| RunError::Input(e.to_string()))?;
     // Forward, bit-exactly, to the state before the tap to film.
     while session.taps_done() + 1 < req.tap {
-        session.tap(None)?;
+        if session.tap(None)? == TapEnd::Finished {
+            return Err(RunError::Input(format!(
+                "--tap {}: the scene's schedule has only {} taps (taps.csv was edited?)",
+                req.tap,
+                session.total_taps()
+            )));
+        }
     }
     let stride = row.steps.div_ceil(u64::from(req.frames)).max(1);
     let dt = session.world().config().solver.dt.to_f64();
@@ -163,6 +173,19 @@ fn film<S: Scalar>(scene: &ValidScene, req: &MovieRequest) -> Result<Movie, RunE
         ]
     };
     let (view, size) = layout(&shots, req.colouring);
+    // The frames are held in memory (RGB, then indexed): refuse a movie that would not fit.
+    let bytes = shots.len() as u64 * u64::from(size.0) * u64::from(size.1) * 4;
+    if bytes > MAX_MOVIE_BYTES {
+        let most = MAX_MOVIE_BYTES / (u64::from(size.0) * u64::from(size.1) * 4);
+        return Err(RunError::Input(format!(
+            "--frames {}: {} frames of {}×{} px need {} MB of memory (allowed: at most {most} frames of this view)",
+            req.frames,
+            shots.len(),
+            size.0,
+            size.1,
+            bytes / 1_000_000
+        )));
+    }
     register_font();
     let fail = |e: String| RunError::Failed(format!("cannot draw {}: {e}", req.out.display()));
     let mut images = Vec::with_capacity(shots.len());
@@ -204,11 +227,15 @@ fn film<S: Scalar>(scene: &ValidScene, req: &MovieRequest) -> Result<Movie, RunE
     })
 }
 
+/// The most memory a movie's frames may take (RGB and indexed copies): 2 GB.
+const MAX_MOVIE_BYTES: u64 = 2_000_000_000;
+
 /// The caption's font size in a movie, in pixels.
 const CAPTION_PX: u32 = 15;
 
 /// The view every frame shares: the box's whole width, from just below the lowest floor to
-/// above the highest particle of the tap, at most 640 px each way (at least 4 px per unit),
+/// above the highest particle of the tap, at most 640 px each way unless that would be under
+/// 4 px per unit (a box wider or a tap higher than 160 units),
 /// at least 340 px wide (for the caption), an even size (for the MP4 encoder); the colour
 /// scale is the tap's fastest particle.
 fn layout(shots: &[Shot], colouring: Colouring) -> (View, (u32, u32)) {

@@ -14,14 +14,14 @@
 //! `species` is `X` for every particle (ASE's dummy element, so ASE reads the file too; a run
 //! has one shape, which `sides` — 0 for a disk — and `radius` give); positions are relative to the
 //! box's floor (the cell's origin is the bottom-left corner of the box, which is `box_width`
-//! wide; the cell is as high as the tallest frame's pile plus one radius); z is 0.
+//! wide; the cell reaches 2 radii above the highest particle centre of any frame); z is 0.
 //! `orientation` is the unit quaternion (x, y, z, w) of the rotation by `angle` about z —
 //! OVITO's `Orientation` — so a polygon shape given to the particle type turns with its
 //! particle. `Time` is the tap number.
 #![allow(clippy::float_arithmetic)]
 
+use crate::rundir::RunError;
 use crate::rundir::states::{self, StoredState};
-use crate::rundir::{RunError, io_failed};
 use std::io::Write;
 use std::path::Path;
 
@@ -37,6 +37,12 @@ pub fn export(run: &Path, taps: Option<&[u64]>, out: &Path) -> Result<usize, Run
         .iter()
         .map(|&t| stored.state(t))
         .collect::<Result<_, _>>()?;
+    if frames.is_empty() {
+        return Err(RunError::Input(format!(
+            "{}: no state is stored yet (the run stopped before its deposit settled)",
+            run.display()
+        )));
+    }
     let scene = crate::rundir::read_scene(run)?;
     let r = scene.particles.radius;
     let height = frames
@@ -58,7 +64,10 @@ pub fn export(run: &Path, taps: Option<&[u64]>, out: &Path) -> Result<usize, Run
         .and_then(|()| std::fs::rename(&tmp, out));
     if let Err(e) = written {
         let _ = std::fs::remove_file(&tmp);
-        return Err(io_failed("cannot write", out, e));
+        return Err(RunError::Input(format!(
+            "cannot write {}: {e}; choose another --xyz",
+            out.display()
+        )));
     }
     Ok(frames.len())
 }

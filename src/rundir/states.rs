@@ -20,10 +20,12 @@
 //! Level −1, Γ 0 and branch `deposit` mark tap 0. The state hash is taps.csv's.
 //!
 //! **Exact.** The state's values (`x, y, cos, sin, vx, vy, omega`, the impulses, `box_y`,
-//! `box_vy`) are written as the shortest decimal that reads back to the same `f64`, and every
-//! value of a Q32.32 state is an `f64` exactly (checked when writing), so the files hold the
-//! state bit for bit; derived values (`angle`, the contact point, normal, gap and forces) are
-//! rounded to 8–10 decimals. So: [`StoredState::checkpoint`] rebuilds it, and it
+//! `box_vy`) are written as the shortest decimal that reads back to the same bits in the
+//! run's scalar ([`Scalar::parse_exact`]: Q32.32 through `fixed`'s parse, f64 through Rust's),
+//! so the files hold the state bit for bit, at any magnitude; read as an `f64` (numpy,
+//! pandas) a Q32.32 value is within 2⁻³³ of the state. Derived values (`angle`, from libm's
+//! pure-Rust atan2 so its digits are the same on every machine; the contact point, normal,
+//! gap and forces) are rounded to 8–10 decimals. So: [`StoredState::checkpoint`] rebuilds it, and it
 //! replays to the hashes of taps.csv (`tests/states.rs`). `index.csv`'s φ columns are
 //! printed like taps.csv's.
 //!
@@ -38,7 +40,8 @@
 //! the index rows up to the checkpoint's tap, cuts both `.csv.gz` files at the last kept
 //! row's offsets (dropping a torn member or one of a tap to be redone), and appends from
 //! there: the files are byte-identical to an uninterrupted run's (compression is
-//! deterministic: fixed gzip header, pinned flate2).
+//! deterministic: a fixed gzip header, and the deflate of flate2 1.1.11 over miniz_oxide
+//! 0.9.1 as Cargo.lock pins them).
 #![allow(clippy::float_arithmetic)]
 
 use super::{RunError, io_failed};
@@ -111,19 +114,6 @@ fn dir_of(run: &Path) -> PathBuf {
     run.join(STATES_DIR)
 }
 
-/// `v` as an `f64`, refusing a value the `f64` would not hold exactly (a Q32.32 value beyond
-/// ±2²¹, far outside any state the bounds allow).
-fn exact<S: Scalar>(v: S, what: &str) -> Result<f64, RunError> {
-    let x = v.to_f64();
-    if S::from_f64(x) == v {
-        Ok(x)
-    } else {
-        Err(RunError::Failed(format!(
-            "states: {what} = {v} has no exact decimal form here (it is beyond ±2^21); the state cannot be stored"
-        )))
-    }
-}
-
 /// The CSV of one stored tap's particles (with the header first when `header`).
 fn bodies_csv<S: Scalar>(tap: u64, w: &World<S>, header: bool) -> Result<String, RunError> {
     let mut s = String::with_capacity(120 * w.body_count() + 64);
@@ -144,11 +134,10 @@ fn bodies_csv<S: Scalar>(tap: u64, w: &World<S>, header: bool) -> Result<String,
         } else {
             shape.vertices().len()
         };
-        let (x, y) = (exact(pos[i].x, "x")?, exact(pos[i].y, "y")?);
-        let (c, sn) = (exact(rot[i].c, "cos")?, exact(rot[i].s, "sin")?);
-        let (vx, vy) = (exact(vel[i].x, "vx")?, exact(vel[i].y, "vy")?);
-        let om = exact(ang[i], "omega")?;
-        let angle = sn.atan2(c);
+        let (x, y, c, sn) = (pos[i].x, pos[i].y, rot[i].c, rot[i].s);
+        let (vx, vy, om) = (vel[i].x, vel[i].y, ang[i]);
+        // libm's atan2 (pure Rust), not the platform's: the same digits on every machine.
+        let angle = libm::atan2(sn.to_f64(), c.to_f64());
         s.push_str(&format!(
             "{tap},{i},{sides},{x},{y},{angle:.10},{c},{sn},{vx},{vy},{om}\n"
         ));
@@ -187,8 +176,7 @@ fn contacts_csv<S: Scalar>(tap: u64, w: &World<S>, header: bool) -> Result<Strin
         let (nx, ny) = (c.normal.x.to_f64(), c.normal.y.to_f64());
         let b = other_column(c.other);
         for (k, p) in c.points[..usize::from(c.count)].iter().enumerate() {
-            let ln = exact(p.normal_impulse, "normal_impulse")?;
-            let lt = exact(p.tangent_impulse, "tangent_impulse")?;
+            let (ln, lt) = (p.normal_impulse, p.tangent_impulse);
             let (x, y, sep) = (
                 p.point.x.to_f64(),
                 p.point.y.to_f64(),
@@ -198,8 +186,8 @@ fn contacts_csv<S: Scalar>(tap: u64, w: &World<S>, header: bool) -> Result<Strin
                 "{tap},{},{b},{k},{},{x:.8},{y:.8},{nx:.10},{ny:.10},{sep:.10},{ln},{lt},{:.10},{:.10}\n",
                 c.a,
                 p.id.0,
-                ln * per,
-                lt * per
+                ln.to_f64() * per,
+                lt.to_f64() * per
             ));
         }
     }
@@ -257,7 +245,7 @@ impl StatesWriter {
                 .map(u64::to_string)
                 .collect();
             return Err(RunError::Input(format!(
-                "{}: the run's checkpoint is at tap {} and every {every}-th state should be stored, but {}; the states directory was edited or lost — start the run again with --force (or remove the [output] states setting and rerun)",
+                "{}: the run's checkpoint is at tap {} and every {every}-th state should be stored, but {}; the states directory was edited or lost — start the run again with --force (or start a new run without [output] states)",
                 index_path.display(),
                 done.unwrap_or(0),
                 if missing.is_empty() {
@@ -310,7 +298,7 @@ impl StatesWriter {
         let b = member(&bodies_csv(info.tap, w, self.bodies_end == 0)?);
         let c = member(&contacts_csv(info.tap, w, self.contacts_end == 0)?);
         let box_ = w.container();
-        let (box_y, box_vy) = (exact(box_.y, "box_y")?, exact(box_.vy, "box_vy")?);
+        let (box_y, box_vy) = (box_.y, box_.vy);
         self.write(BODIES_FILE, &b)?;
         self.write(CONTACTS_FILE, &c)?;
         self.bodies_end += b.len() as u64;
@@ -402,6 +390,8 @@ pub struct IndexRow {
     pub height: f64,
     pub box_y: f64,
     pub box_vy: f64,
+    /// `box_y`, `box_vy` as written (exact in the run's scalar).
+    box_text: (String, String),
     pub box_phase: u8,
     pub step: u64,
     pub quiet_steps: u32,
@@ -470,6 +460,7 @@ fn read_index(path: &Path) -> Result<Vec<IndexRow>, RunError> {
             phi: num(4)?,
             box_y: num(5)?,
             box_vy: num(6)?,
+            box_text: (get(5)?.to_string(), get(6)?.to_string()),
             box_phase: get(7)?.parse().map_err(|_| row_bad())?,
             step: int(8)?,
             quiet_steps: get(9)?.parse().map_err(|_| row_bad())?,
@@ -541,6 +532,9 @@ pub struct StoredState {
     pub row: IndexRow,
     pub bodies: Vec<BodyRow>,
     pub contacts: Vec<ContactRow>,
+    /// The rows as written (the exact state values are read from these).
+    body_text: Vec<Vec<String>>,
+    contact_text: Vec<Vec<String>>,
 }
 
 /// The stored states of the run in `run`, or an error saying it stores none.
@@ -566,7 +560,17 @@ fn member_rows(
     range: &std::ops::Range<u64>,
     header: &str,
 ) -> Result<Vec<Vec<String>>, RunError> {
-    let mut f = File::open(path).map_err(|e| io_failed("cannot open", path, e))?;
+    let mut f = File::open(path)
+        .map_err(|e| RunError::Input(format!("cannot open {}: {e}", path.display())))?;
+    let len = f.metadata().map_or(0, |m| m.len());
+    if range.end > len {
+        return Err(RunError::Input(format!(
+            "{}: the index puts a stored tap at bytes {}..{} but the file has {len}: it was truncated or the index edited",
+            path.display(),
+            range.start,
+            range.end
+        )));
+    }
     f.seek(SeekFrom::Start(range.start))
         .map_err(|e| io_failed("cannot read", path, e))?;
     let mut raw = vec![0u8; (range.end - range.start) as usize];
@@ -606,7 +610,8 @@ impl States {
         let path = self.dir.join(BODIES_FILE);
         let bad = |p: &Path| RunError::Input(format!("{}: tap {tap} cannot be read", p.display()));
         let f = |v: &[String], i: usize| v.get(i).and_then(|s| s.parse::<f64>().ok());
-        let bodies = member_rows(&path, &row.bodies, BODIES_HEADER)?
+        let body_text = member_rows(&path, &row.bodies, BODIES_HEADER)?;
+        let bodies = body_text
             .iter()
             .map(|v| {
                 Some(BodyRow {
@@ -625,7 +630,8 @@ impl States {
             .collect::<Option<Vec<_>>>()
             .ok_or_else(|| bad(&path))?;
         let cpath = self.dir.join(CONTACTS_FILE);
-        let contacts = member_rows(&cpath, &row.contacts, CONTACTS_HEADER)?
+        let contact_text = member_rows(&cpath, &row.contacts, CONTACTS_HEADER)?;
+        let contacts = contact_text
             .iter()
             .map(|v| {
                 Some(ContactRow {
@@ -650,6 +656,8 @@ impl States {
             row: row.clone(),
             bodies,
             contacts,
+            body_text,
+            contact_text,
         })
     }
 }
@@ -664,41 +672,62 @@ fn describe(taps: &[u64]) -> String {
     }
 }
 
-fn bits<S: Scalar>(x: f64) -> u64 {
-    u64::from_le_bytes(S::from_f64(x).to_le_bytes())
+fn bits<S: Scalar>(v: S) -> u64 {
+    u64::from_le_bytes(v.to_le_bytes())
 }
 
 impl StoredState {
     /// The checkpoint this state is (for `Session::restore` of the run's scene): the world bit
-    /// for bit, the taps done and the RNG. The preparation's counts are not stored (they shape
-    /// nothing) and read as 0.
+    /// for bit, read from the exact decimals as written, the taps done and the RNG. The
+    /// preparation's counts are not stored (they shape nothing): 0 steps, settled.
     pub fn checkpoint<S: Scalar>(&self, scene_toml: String) -> Result<CheckpointData, RunError> {
-        let bodies = self
-            .bodies
-            .iter()
-            .map(|b| BodySnapshot {
-                shape: 0,
-                x: bits::<S>(b.x),
-                y: bits::<S>(b.y),
-                cos: bits::<S>(b.cos),
-                sin: bits::<S>(b.sin),
-                vx: bits::<S>(b.vx),
-                vy: bits::<S>(b.vy),
-                angvel: bits::<S>(b.omega),
+        let tap = self.row.tap;
+        let exact = |text: &str, what: &str| {
+            S::parse_exact(text).map(bits::<S>).ok_or_else(|| {
+                RunError::Input(format!(
+                    "states: tap {tap}: {what} {text:?} is not a {} value",
+                    S::NAME
+                ))
             })
-            .collect();
+        };
+        let field = |row: &[String], i: usize, what: &str| {
+            row.get(i).map(String::as_str).map_or_else(
+                || {
+                    Err(RunError::Input(format!(
+                        "states: tap {tap}: a row has no {what}"
+                    )))
+                },
+                |t| exact(t, what),
+            )
+        };
+        let bodies = self
+            .body_text
+            .iter()
+            .map(|t| {
+                Ok(BodySnapshot {
+                    shape: 0,
+                    x: field(t, 3, "x")?,
+                    y: field(t, 4, "y")?,
+                    cos: field(t, 6, "cos")?,
+                    sin: field(t, 7, "sin")?,
+                    vx: field(t, 8, "vx")?,
+                    vy: field(t, 9, "vy")?,
+                    angvel: field(t, 10, "omega")?,
+                })
+            })
+            .collect::<Result<Vec<_>, RunError>>()?;
         let mut contacts: Vec<ContactSnapshot> = Vec::new();
-        for c in &self.contacts {
+        for (c, t) in self.contacts.iter().zip(&self.contact_text) {
             let other = other_of_column(c.b).ok_or_else(|| {
                 RunError::Input(format!(
-                    "states: tap {}: contact b = {} is neither a particle nor a wall (-1, -2, -3)",
-                    self.row.tap, c.b
+                    "states: tap {tap}: contact b = {} is neither a particle nor a wall (-1, -2, -3)",
+                    c.b
                 ))
             })?;
             let p = PointSnapshot {
                 id: c.id,
-                normal_impulse: bits::<S>(c.normal_impulse),
-                tangent_impulse: bits::<S>(c.tangent_impulse),
+                normal_impulse: field(t, 10, "normal_impulse")?,
+                tangent_impulse: field(t, 11, "tangent_impulse")?,
             };
             match contacts.last_mut() {
                 Some(last) if c.point > 0 && last.a == c.a && last.other == other => {
@@ -722,13 +751,53 @@ impl StoredState {
             world: WorldSnapshot {
                 scalar: S::NAME.into(),
                 bodies,
-                box_y: bits::<S>(r.box_y),
-                box_vy: bits::<S>(r.box_vy),
+                box_y: exact(&r.box_text.0, "box_y")?,
+                box_vy: exact(&r.box_text.1, "box_vy")?,
                 box_phase: r.box_phase,
                 step: r.step,
                 quiet_steps: r.quiet_steps,
                 contacts,
             },
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Pcg32;
+
+    /// The exact columns: `Display` of a value reads back to the same bits at any magnitude
+    /// (f64 holds a Q32.32 value exactly only below 2²¹; the files do not rely on it).
+    #[test]
+    fn state_values_read_back_to_their_bits() {
+        let mut rng = Pcg32::new(19, 1);
+        let mut fx: Vec<i64> = vec![i64::MIN, i64::MAX, 0, 1, -1, 1 << 53, (1 << 53) + 1];
+        fx.extend((0..20_000).map(|_| rng.next_u64() as i64));
+        for b in fx {
+            let v = Fx::from_bits(b);
+            assert_eq!(Fx::parse_exact(&v.to_string()), Some(v), "{b:#x}");
+        }
+        for _ in 0..20_000 {
+            let v = f64::from_bits(rng.next_u64());
+            if v.is_finite() {
+                assert_eq!(
+                    f64::parse_exact(&v.to_string()).map(f64::to_bits),
+                    Some(v.to_bits())
+                );
+            }
+        }
+        assert_eq!(Fx::parse_exact("1e400"), None);
+        assert_eq!(Fx::parse_exact("x"), None);
+    }
+
+    #[test]
+    fn walls_and_particles_keep_their_ids() {
+        for other in [WALL_FLOOR, WALL_LEFT, WALL_RIGHT, 0, 7, WALL_FLOOR - 1] {
+            assert_eq!(other_of_column(other_column(other)), Some(other));
+        }
+        assert_eq!(other_of_column(-4), None);
+        assert_eq!(describe(&[0, 10, 20, 30]), "0, 10 … 30 (4 taps)");
+        assert_eq!(describe(&[]), "none");
     }
 }
