@@ -20,6 +20,7 @@ use crate::num::{Fx, Scalar, ScalarKind, Vec2};
 use crate::protocol::deposition::{ColumnStart, PlacementError, column_start};
 use crate::protocol::schedule::{Level, Schedule};
 use crate::protocol::session::{Plan, Session, SessionError};
+pub use crate::ranges::num;
 use crate::ranges::range;
 use crate::shape::{MAX_POLYGON_SIDES, MIN_POLYGON_SIDES, Shape, ShapeError, ShapeKind};
 use core::fmt;
@@ -1014,16 +1015,6 @@ fn finite_in(key: &str, v: f64, lo: f64, hi: f64, hi_is: &str) -> Result<(), Sce
             num(v),
             &format!("{} to {hi_is} = {}", num(lo), num(hi)),
         ))
-    }
-}
-
-/// A number as a person reads it: `1e300` and `1e-10` in exponent form (never 301 digits or
-/// a rounded 0), everything else as Rust prints it.
-pub fn num(x: f64) -> String {
-    if x != 0.0 && x.is_finite() && !(1e-4..1e9).contains(&x.abs()) {
-        format!("{x:e}")
-    } else {
-        format!("{x}")
     }
 }
 
