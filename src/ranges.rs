@@ -179,6 +179,17 @@ impl Range {
     }
 }
 
+/// A number as a person reads it: `1e300` and `1e-10` in exponent form (never 301 digits or
+/// a rounded 0), everything else as Rust prints it. (The scene's messages use it too.)
+#[allow(clippy::float_arithmetic)]
+pub fn num(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-4..1e9).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -217,16 +228,5 @@ mod tests {
         assert_eq!(it.allowed(), "1 to 1000");
         assert_eq!(dt.allowed(), "0 < value ≤ 1; the paper uses 0.0353553");
         assert_eq!(rot.allowed(), "0 < value ≤ π");
-    }
-}
-
-/// A number as a person reads it: `1e300` and `1e-10` in exponent form (never 301 digits or
-/// a rounded 0), everything else as Rust prints it. (The scene's messages use it too.)
-#[allow(clippy::float_arithmetic)]
-pub fn num(x: f64) -> String {
-    if x != 0.0 && x.is_finite() && !(1e-4..1e9).contains(&x.abs()) {
-        format!("{x:e}")
-    } else {
-        format!("{x}")
     }
 }
