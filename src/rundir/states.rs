@@ -115,7 +115,7 @@ fn dir_of(run: &Path) -> PathBuf {
 }
 
 /// The CSV of one stored tap's particles (with the header first when `header`).
-fn bodies_csv<S: Scalar>(tap: u64, w: &World<S>, header: bool) -> Result<String, RunError> {
+fn bodies_csv<S: Scalar>(tap: u64, w: &World<S>, header: bool) -> String {
     let mut s = String::with_capacity(120 * w.body_count() + 64);
     if header {
         s.push_str(BODIES_HEADER);
@@ -142,7 +142,7 @@ fn bodies_csv<S: Scalar>(tap: u64, w: &World<S>, header: bool) -> Result<String,
             "{tap},{i},{sides},{x},{y},{angle:.10},{c},{sn},{vx},{vy},{om}\n"
         ));
     }
-    Ok(s)
+    s
 }
 
 /// The `b` column: the other particle, or −1/−2/−3 for the floor, the left and right wall.
@@ -165,7 +165,7 @@ fn other_of_column(b: i64) -> Option<u32> {
 }
 
 /// The CSV of one stored tap's contact points (the whole contact cache).
-fn contacts_csv<S: Scalar>(tap: u64, w: &World<S>, header: bool) -> Result<String, RunError> {
+fn contacts_csv<S: Scalar>(tap: u64, w: &World<S>, header: bool) -> String {
     let mut s = String::with_capacity(160 * w.contacts().len() + 128);
     if header {
         s.push_str(CONTACTS_HEADER);
@@ -191,7 +191,7 @@ fn contacts_csv<S: Scalar>(tap: u64, w: &World<S>, header: bool) -> Result<Strin
             ));
         }
     }
-    Ok(s)
+    s
 }
 
 /// One gzip member holding `text` (a fixed header: no name, no time, OS "unknown", so the
@@ -295,8 +295,8 @@ impl StatesWriter {
         w: &World<S>,
         rng: (u64, u64),
     ) -> Result<(), RunError> {
-        let b = member(&bodies_csv(info.tap, w, self.bodies_end == 0)?);
-        let c = member(&contacts_csv(info.tap, w, self.contacts_end == 0)?);
+        let b = member(&bodies_csv(info.tap, w, self.bodies_end == 0));
+        let c = member(&contacts_csv(info.tap, w, self.contacts_end == 0));
         let box_ = w.container();
         let (box_y, box_vy) = (box_.y, box_.vy);
         self.write(BODIES_FILE, &b)?;
