@@ -7,6 +7,12 @@
 //! index, so the order — and the pair list, which is then sorted by (i, j) — is a pure
 //! function of the current positions: no history leaks into the result, and nothing here needs
 //! to be saved in a checkpoint.
+//!
+//! The pairs come out of the sweep in sweep order and leave sorted by key: a counting sort by
+//! the first body (one count per body, prefix sums, one scatter), then an insertion sort of each
+//! body's few partners. It gives exactly the order `sort_unstable` gave (keys are distinct) in
+//! O(n + pairs): measured under callgrind, the general sort was 2.8 % of a soft step's
+//! instructions (500 hexagons, f64).
 
 use crate::num::{Scalar, Vec2};
 
@@ -14,6 +20,9 @@ use crate::num::{Scalar, Vec2};
 #[derive(Clone, Debug, Default)]
 pub struct SweepAndPrune {
     order: Vec<u32>,
+    /// The sweep's pairs, unsorted, and per body the start of its run in the sorted list.
+    swept: Vec<u64>,
+    start: Vec<u32>,
 }
 
 impl SweepAndPrune {
@@ -21,7 +30,6 @@ impl SweepAndPrune {
     /// `(i << 32) | j`, sorted ascending, written into `out`.
     pub fn pairs<S: Scalar>(&mut self, pos: &[Vec2<S>], extent: &[S], out: &mut Vec<u64>) {
         let n = pos.len();
-        out.clear();
         if self.order.len() != n {
             self.order.clear();
             self.order.extend(0..n as u32);
@@ -41,6 +49,7 @@ impl SweepAndPrune {
             }
             self.order[j] = v;
         }
+        self.swept.clear();
         for k in 0..n {
             let i = self.order[k];
             let (pi, ei) = (pos[i as usize], extent[i as usize]);
@@ -52,11 +61,49 @@ impl SweepAndPrune {
                 }
                 if (pj.x - pi.x).abs() <= ei + ej {
                     let (a, b) = if i < j { (i, j) } else { (j, i) };
-                    out.push(((a as u64) << 32) | b as u64);
+                    self.swept.push(((a as u64) << 32) | b as u64);
                 }
             }
         }
-        out.sort_unstable();
+        sort_keys(&self.swept, n, &mut self.start, out);
+    }
+}
+
+/// `keys` (distinct `(i << 32) | j` with `i < n`) into `out`, ascending.
+///
+/// Counting sort by `i` (stable scatter into per-`i` runs), then insertion sort within each
+/// run by `j`; a body has a handful of partners, so the second pass is linear in practice.
+fn sort_keys(keys: &[u64], n: usize, start: &mut Vec<u32>, out: &mut Vec<u64>) {
+    start.clear();
+    start.resize(n + 1, 0);
+    for &k in keys {
+        start[(k >> 32) as usize + 1] += 1;
+    }
+    for i in 0..n {
+        start[i + 1] += start[i];
+    }
+    out.clear();
+    out.resize(keys.len(), 0);
+    // Scatter: `start[i]` is the next free slot of run i while filling...
+    for &k in keys {
+        let slot = &mut start[(k >> 32) as usize];
+        out[*slot as usize] = k;
+        *slot += 1;
+    }
+    // ...and then the end of run i, which is the start of run i + 1.
+    let mut begin = 0;
+    for &end in &start[..n] {
+        let run = &mut out[begin..end as usize];
+        for m in 1..run.len() {
+            let v = run[m];
+            let mut j = m;
+            while j > 0 && run[j - 1] > v {
+                run[j] = run[j - 1];
+                j -= 1;
+            }
+            run[j] = v;
+        }
+        begin = end as usize;
     }
 }
 
@@ -99,6 +146,33 @@ mod tests {
                 }
             }
             assert_eq!(got, want, "round {round}");
+        }
+    }
+
+    #[test]
+    fn the_key_sort_is_the_general_sort() {
+        let mut rng = Pcg32::new(9, 1);
+        let (mut start, mut out) = (Vec::new(), Vec::new());
+        for n in [1usize, 2, 7, 300] {
+            for len in [0usize, 1, 5, 2000] {
+                let mut keys: Vec<u64> = (0..len)
+                    .map(|_| {
+                        let i = rng.next_u32() as u64 % n as u64;
+                        (i << 32) | rng.next_u32() as u64
+                    })
+                    .collect();
+                keys.sort_unstable();
+                keys.dedup();
+                // A scrambled order (reversed, then every other key swapped with its neighbour).
+                keys.reverse();
+                for m in (1..keys.len()).step_by(2) {
+                    keys.swap(m - 1, m);
+                }
+                let mut want = keys.clone();
+                want.sort_unstable();
+                sort_keys(&keys, n, &mut start, &mut out);
+                assert_eq!(out, want, "n {n}, {len} keys");
+            }
         }
     }
 }

@@ -103,7 +103,7 @@ impl<S: Scalar> Neg for Wide<S> {
     type Output = Self;
     #[inline(always)]
     fn neg(self) -> Self {
-        Wide(self.0.map(|a| -a))
+        Wide(core::array::from_fn(|l| -self.0[l]))
     }
 }
 
