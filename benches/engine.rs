@@ -2,7 +2,8 @@
 //! collide per shape pair (random touching directions; resting-like face-to-face pairs), one
 //! world step of a settled 500-particle pile (N = 3, 6, 14, 20 and disks, in `Fx` and f64,
 //! with each solver: `fixed`/`f64` the paper's Box2D 2.x, `*_soft` the soft step; sleeping
-//! off), one complete tap of 500 pentagons at Γ = 2 and Γ = 10 with each solver, and the
+//! off), one complete tap of 500 pentagons at Γ = 2 and Γ = 10 with each solver (from the pile
+//! asleep, as a run taps it), and the
 //! cost of storing one microstate of that pile (`rundir::states`: compress, append, sync —
 //! what `[output] states = { every = 1 }` adds to each tap).
 //!
@@ -184,8 +185,22 @@ fn collide_faces(c: &mut Criterion) {
 /// sleeping off, so that a step of the resting pile does the work of one (a sleeping pile's
 /// step changes nothing and costs nothing).
 fn settled<S: Scalar>(k: ShapeKind, soft: bool) -> World<S> {
+    settled_with(k, soft, false)
+}
+
+/// A settled pile as a run has it between taps: asleep (velocities zeroed), the presets'
+/// setting. The tap benchmarks start from it: from the never-sleeping pile, whose particles
+/// keep their sub-threshold velocities, the soft step's first Γ = 10 tap of 500 pentagons
+/// happens to be one of its rare long taps (8525 steps: one pentagon low at the left wall
+/// jitters at |v| 0.010–0.021, just above the rest tolerance, for ≈ 7000 steps), where from
+/// the sleeping pile it rests after 1261 (docs/performance.md, 2026-12-18).
+fn asleep<S: Scalar>(k: ShapeKind, soft: bool) -> World<S> {
+    settled_with(k, soft, true)
+}
+
+fn settled_with<S: Scalar>(k: ShapeKind, soft: bool, sleep: bool) -> World<S> {
     let mut cfg = WorldConfig::<S>::paper(S::from_int(15));
-    cfg.rest.sleep = false;
+    cfg.rest.sleep = sleep;
     if soft {
         cfg.solver = cfg.solver.soft_step();
     }
@@ -227,7 +242,7 @@ fn one_tap(c: &mut Criterion) {
     let mut g = c.benchmark_group("tap_500_pentagons");
     g.sample_size(10);
     for (soft, solver) in [(false, ""), (true, "_soft")] {
-        let w0 = settled::<Fx>(ShapeKind::Polygon(5), soft);
+        let w0 = asleep::<Fx>(ShapeKind::Polygon(5), soft);
         for gamma in [2, 10] {
             g.bench_function(
                 BenchmarkId::new(format!("fixed{solver}"), format!("gamma{gamma}")),
