@@ -191,9 +191,10 @@ fn settled<S: Scalar>(k: ShapeKind, soft: bool) -> World<S> {
 /// A settled pile as a run has it between taps: asleep (velocities zeroed), the presets'
 /// setting. The tap benchmarks start from it: from the never-sleeping pile, whose particles
 /// keep their sub-threshold velocities, the soft step's first Γ = 10 tap of 500 pentagons
-/// happens to be one of its rare long taps (8525 steps: one pentagon low at the left wall
-/// jitters at |v| 0.010–0.021, just above the rest tolerance, for ≈ 7000 steps), where from
-/// the sleeping pile it rests after 1261 (docs/performance.md, 2026-12-18).
+/// happens to be one of its rare long taps (8525 steps: one pentagon low at the left wall runs
+/// a 20-step stick-slip cycle peaking at |v| = 0.0121, just above the rest tolerance, for
+/// ≈ 7000 steps), where from the sleeping pile it rests after 1261 (docs/performance.md,
+/// "The soft step's long taps").
 fn asleep<S: Scalar>(k: ShapeKind, soft: bool) -> World<S> {
     settled_with(k, soft, true)
 }
