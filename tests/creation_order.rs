@@ -8,8 +8,8 @@
 //! - the broad-phase candidate pairs (the same pairs of particles, renamed);
 //! - every contact manifold (the same geometry; flipped when the pair's order flips);
 //! - the measurement: packing height, φ and φ_area of a configuration, to the bit;
-//! - motion before any two particles touch (wall contacts are independent of each other), to
-//!   the bit, step by step.
+//! - motion before any two particles touch (wall contacts are independent of each other), with
+//!   either solver, to the bit, step by step.
 
 use polytap::broadphase::SweepAndPrune;
 use polytap::collide;
@@ -117,7 +117,24 @@ fn measurement_does_not_depend_on_creation_order() {
 fn motion_before_particles_touch_does_not_depend_on_creation_order() {
     // A loose column: particles fall freely, the lowest ones meet the floor and walls, and
     // only later touch each other.
-    let mut w = paper_column::<Fx>(ShapeKind::Polygon(5), 300, 21, Fx::from_num(15));
+    before_touching(paper_column::<Fx>(
+        ShapeKind::Polygon(5),
+        300,
+        21,
+        Fx::from_num(15),
+    ));
+}
+
+#[test]
+fn the_same_holds_with_the_soft_step() {
+    let mut cfg = polytap::config::WorldConfig::<Fx>::paper(Fx::from_num(15));
+    cfg.solver = cfg.solver.soft_step();
+    let shape = polytap::scenes::paper_shape::<Fx>(ShapeKind::Polygon(5)).unwrap();
+    before_touching(polytap::scenes::loose_column(cfg, shape, 300, 21).unwrap());
+}
+
+/// Step `w` and a permuted copy until two particles touch: every body's motion, to the bit.
+fn before_touching(mut w: World<Fx>) {
     let perm = permutation(w.body_count(), 5);
     let mut v = permuted(&w, &perm);
     let mut steps = 0;

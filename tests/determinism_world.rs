@@ -1,6 +1,6 @@
 //! Contract: the world step is a pure function of the state. The same scene stepped twice in
 //! one process, and in two separate processes, reaches identical canonical state bytes after
-//! 2000 steps (in `Fx`, and in f64 on one platform and build); and the canonical state hash
+//! 2000 steps (in `Fx`, and in f64 on one platform and build; with either solver); and the canonical state hash
 //! covers every part of the state that shapes the future — bodies, the contact cache (ids and
 //! accumulated impulses), the box and the counters — so changing any of them by one ulp
 //! changes the hash.
@@ -17,7 +17,23 @@ use polytap::world::World;
 const STEPS: usize = 2000;
 
 fn run<S: Scalar>() -> World<S> {
-    let mut w = paper_column::<S>(ShapeKind::Polygon(7), 300, 42, S::from_int(15));
+    steps(paper_column::<S>(
+        ShapeKind::Polygon(7),
+        300,
+        42,
+        S::from_int(15),
+    ))
+}
+
+/// The same scene with the soft-step solver (`src/soft.rs`).
+fn run_soft<S: Scalar>() -> World<S> {
+    let mut cfg = polytap::config::WorldConfig::<S>::paper(S::from_int(15));
+    cfg.solver = cfg.solver.soft_step();
+    let shape = polytap::scenes::paper_shape::<S>(ShapeKind::Polygon(7)).unwrap();
+    steps(polytap::scenes::loose_column(cfg, shape, 300, 42).unwrap())
+}
+
+fn steps<S: Scalar>(mut w: World<S>) -> World<S> {
     for k in 0..STEPS {
         if k == 1200 {
             w.tap(S::from_int(3));
@@ -36,6 +52,11 @@ fn same_scene_twice_in_one_process_gives_identical_state_bytes() {
     );
     assert_eq!(state_bytes(&a), state_bytes(&b));
     let (a, b) = (run::<f64>(), run::<f64>());
+    assert_eq!(state_bytes(&a), state_bytes(&b));
+    let (a, b) = (run_soft::<Fx>(), run_soft::<Fx>());
+    assert!(a.contacts().len() > 100, "the soft-step pile is in contact");
+    assert_eq!(state_bytes(&a), state_bytes(&b));
+    let (a, b) = (run_soft::<f64>(), run_soft::<f64>());
     assert_eq!(state_bytes(&a), state_bytes(&b));
 }
 

@@ -7,16 +7,31 @@
 //!
 //! This is the bug users of Rapier and Box2D hit most: a restored world that looks identical
 //! but diverges later because a solver cache was not saved.
+//!
+//! Both solvers: the Box2D 2.x solver (the paper preset's) and the soft step (`src/soft.rs`),
+//! whose warm start is applied in every sub-step, so a lost impulse would show at once.
 
+use polytap::config::WorldConfig;
 use polytap::num::{Fx, Scalar};
-use polytap::scenes::{paper_column, settle};
+use polytap::scenes::{loose_column, paper_shape, settle};
 use polytap::shape::ShapeKind;
 use polytap::state::checkpoint::{self, CheckpointData, WorldSnapshot};
 use polytap::state::state_hash;
 use polytap::world::World;
 
-fn tapped_world<S: Scalar>(taps: usize) -> World<S> {
-    let mut w = paper_column::<S>(ShapeKind::Polygon(6), 200, 9, S::from_int(15));
+/// The pile before any step: 200 hexagons of the paper's world, with its solver or the soft
+/// step (with the soft-step presets' contact margin, 0.02).
+fn column<S: Scalar>(soft: bool) -> World<S> {
+    let mut cfg = WorldConfig::<S>::paper(S::from_int(15));
+    if soft {
+        cfg.solver = cfg.solver.soft_step();
+    }
+    let shape = paper_shape::<S>(ShapeKind::Polygon(6)).unwrap();
+    loose_column(cfg, shape, 200, 9).unwrap()
+}
+
+fn tapped_world<S: Scalar>(taps: usize, soft: bool) -> World<S> {
+    let mut w = column::<S>(soft);
     settle(&mut w, 20_000).unwrap().expect("settles");
     for k in 0..taps {
         w.tap(S::from_int(2 + k as i32));
@@ -59,16 +74,30 @@ fn lockstep<S: Scalar>(a: &mut World<S>, b: &mut World<S>, taps: usize) -> Optio
     None
 }
 
-fn fresh_like<S: Scalar>() -> World<S> {
+fn fresh_like<S: Scalar>(soft: bool) -> World<S> {
     // A world built from the same scene, before any step: restoring overwrites its dynamics.
-    paper_column::<S>(ShapeKind::Polygon(6), 200, 9, S::from_int(15))
+    column::<S>(soft)
+}
+
+/// Restore from the bytes of a checkpoint after `taps` taps and compare `more` taps step by
+/// step; the steps compared.
+fn continues_identically<S: Scalar>(taps: usize, more: usize, soft: bool) -> u64 {
+    let mut original = tapped_world::<S>(taps, soft);
+    let snap = through_bytes(&WorldSnapshot::capture(&original));
+    let mut restored = fresh_like::<S>(soft);
+    snap.restore(&mut restored).unwrap();
+    assert_eq!(state_hash(&restored), state_hash(&original));
+    assert!(original.contacts().len() > 300, "a pile in contact");
+    let before = original.step_count();
+    assert_eq!(lockstep(&mut original, &mut restored, more), None);
+    original.step_count() - before
 }
 
 #[test]
 fn a_restored_world_steps_identically_to_the_uninterrupted_one() {
-    let mut original = tapped_world::<Fx>(3);
+    let mut original = tapped_world::<Fx>(3, false);
     let snap = through_bytes(&WorldSnapshot::capture(&original));
-    let mut restored = fresh_like::<Fx>();
+    let mut restored = fresh_like::<Fx>(false);
     snap.restore(&mut restored).unwrap();
     assert_eq!(state_hash(&restored), state_hash(&original));
     assert!(original.contacts().len() > 300, "a pile in contact");
@@ -82,19 +111,25 @@ fn a_restored_world_steps_identically_to_the_uninterrupted_one() {
 
 #[test]
 fn the_same_holds_in_f64() {
-    let mut original = tapped_world::<f64>(2);
-    let snap = through_bytes(&WorldSnapshot::capture(&original));
-    let mut restored = fresh_like::<f64>();
-    snap.restore(&mut restored).unwrap();
-    assert_eq!(lockstep(&mut original, &mut restored, 2), None);
+    continues_identically::<f64>(2, 2, false);
+}
+
+#[test]
+fn the_same_holds_with_the_soft_step() {
+    let steps = continues_identically::<Fx>(2, 2, true);
+    assert!(
+        steps > 500,
+        "two taps were compared step by step ({steps} steps)"
+    );
+    continues_identically::<f64>(2, 2, true);
 }
 
 #[test]
 fn without_the_contact_cache_the_restored_world_diverges() {
-    let mut original = tapped_world::<Fx>(3);
+    let mut original = tapped_world::<Fx>(3, false);
     let mut snap = WorldSnapshot::capture(&original);
     snap.contacts.clear();
-    let mut restored = fresh_like::<Fx>();
+    let mut restored = fresh_like::<Fx>(false);
     snap.restore(&mut restored).unwrap();
     let diverged = lockstep(&mut original, &mut restored, 1);
     assert!(
@@ -104,5 +139,18 @@ fn without_the_contact_cache_the_restored_world_diverges() {
     println!(
         "without the contact cache: diverged at step {}",
         diverged.unwrap()
+    );
+}
+
+#[test]
+fn without_the_contact_cache_the_soft_step_diverges_too() {
+    let mut original = tapped_world::<Fx>(2, true);
+    let mut snap = WorldSnapshot::capture(&original);
+    snap.contacts.clear();
+    let mut restored = fresh_like::<Fx>(true);
+    snap.restore(&mut restored).unwrap();
+    assert!(
+        lockstep(&mut original, &mut restored, 1).is_some(),
+        "dropping the warm-start cache must change the soft step's future"
     );
 }
