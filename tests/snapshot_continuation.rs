@@ -95,18 +95,8 @@ fn continues_identically<S: Scalar>(taps: usize, more: usize, soft: bool) -> u64
 
 #[test]
 fn a_restored_world_steps_identically_to_the_uninterrupted_one() {
-    let mut original = tapped_world::<Fx>(3, false);
-    let snap = through_bytes(&WorldSnapshot::capture(&original));
-    let mut restored = fresh_like::<Fx>(false);
-    snap.restore(&mut restored).unwrap();
-    assert_eq!(state_hash(&restored), state_hash(&original));
-    assert!(original.contacts().len() > 300, "a pile in contact");
-    let steps_before = original.step_count();
-    assert_eq!(lockstep(&mut original, &mut restored, 3), None);
-    assert!(
-        original.step_count() - steps_before > 1000,
-        "several taps were compared step by step"
-    );
+    let steps = continues_identically::<Fx>(3, 3, false);
+    assert!(steps > 1000, "several taps were compared step by step");
 }
 
 #[test]
@@ -124,14 +114,20 @@ fn the_same_holds_with_the_soft_step() {
     continues_identically::<f64>(2, 2, true);
 }
 
-#[test]
-fn without_the_contact_cache_the_restored_world_diverges() {
-    let mut original = tapped_world::<Fx>(3, false);
+/// The negative control: the same restore with the contact cache dropped, after `taps` taps;
+/// the step at which it diverges.
+fn diverges_without_the_cache(taps: usize, soft: bool) -> Option<u64> {
+    let mut original = tapped_world::<Fx>(taps, soft);
     let mut snap = WorldSnapshot::capture(&original);
     snap.contacts.clear();
-    let mut restored = fresh_like::<Fx>(false);
+    let mut restored = fresh_like::<Fx>(soft);
     snap.restore(&mut restored).unwrap();
-    let diverged = lockstep(&mut original, &mut restored, 1);
+    lockstep(&mut original, &mut restored, 1)
+}
+
+#[test]
+fn without_the_contact_cache_the_restored_world_diverges() {
+    let diverged = diverges_without_the_cache(3, false);
     assert!(
         diverged.is_some(),
         "dropping the warm-start cache must change the future"
@@ -144,13 +140,8 @@ fn without_the_contact_cache_the_restored_world_diverges() {
 
 #[test]
 fn without_the_contact_cache_the_soft_step_diverges_too() {
-    let mut original = tapped_world::<Fx>(2, true);
-    let mut snap = WorldSnapshot::capture(&original);
-    snap.contacts.clear();
-    let mut restored = fresh_like::<Fx>(true);
-    snap.restore(&mut restored).unwrap();
     assert!(
-        lockstep(&mut original, &mut restored, 1).is_some(),
+        diverges_without_the_cache(2, true).is_some(),
         "dropping the warm-start cache must change the soft step's future"
     );
 }
