@@ -267,15 +267,17 @@ fn polytap(args: &[&str]) -> std::process::Output {
 }
 
 /// A tiny run storing every state, through the command line.
-fn tiny_run(name: &str) -> std::path::PathBuf {
+/// A tiny-preset run storing every `every`-th state.
+fn tiny_run(name: &str, every: u64) -> std::path::PathBuf {
     let dir = common::scratch_path("states-cli", name);
     let d = dir.to_str().unwrap();
+    let every = every.to_string();
     let o = polytap(&[
         "run",
         "--preset",
         "tiny",
         "--states-every",
-        "1",
+        &every,
         "--quiet",
         "--out",
         d,
@@ -286,7 +288,7 @@ fn tiny_run(name: &str) -> std::path::PathBuf {
 
 #[test]
 fn render_draws_a_stored_state_with_its_force_network() {
-    let dir = tiny_run("forces");
+    let dir = tiny_run("forces", 1);
     let d = dir.to_str().unwrap();
     let plain = dir.join("plain.png");
     let forces = dir.join("forces.png");
@@ -325,7 +327,7 @@ fn render_draws_a_stored_state_with_its_force_network() {
 
 #[test]
 fn a_movie_replays_a_tap_bit_exactly() {
-    let dir = tiny_run("movie");
+    let dir = tiny_run("movie", 1);
     let d = dir.to_str().unwrap();
     let movie = dir.join("tap3.png");
     let o = polytap(&[
@@ -441,19 +443,8 @@ fn a_movie_replays_a_tap_bit_exactly() {
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("allowed with --movie only"), "{e}");
     // With every 2nd state stored, tap 4 is replayed from tap 2's state through tap 3.
-    let sparse = common::scratch_path("states-cli", "movie-sparse");
+    let sparse = tiny_run("movie-sparse", 2);
     let sp = sparse.to_str().unwrap();
-    let o = polytap(&[
-        "run",
-        "--preset",
-        "tiny",
-        "--states-every",
-        "2",
-        "--quiet",
-        "--out",
-        sp,
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let o = polytap(&[
         "render",
         sp,
@@ -486,7 +477,7 @@ fn a_movie_replays_a_tap_bit_exactly() {
 
 #[test]
 fn stored_states_export_as_extended_xyz() {
-    let dir = tiny_run("xyz");
+    let dir = tiny_run("xyz", 1);
     let xyz = dir.join("states.xyz");
     let o = polytap(&[
         "export",

@@ -51,7 +51,7 @@ use crate::num::{Fx, Scalar};
 use crate::protocol::schedule::{Branch, format_gamma};
 use crate::protocol::session::TapRecord;
 use crate::state::checkpoint::{
-    BodySnapshot, CheckpointData, ContactSnapshot, PointSnapshot, WorldSnapshot, write_atomic,
+    BodySnapshot, CheckpointData, ContactSnapshot, PointSnapshot, WorldSnapshot, bits, write_atomic,
 };
 use crate::state::hash::StateHash;
 use crate::world::World;
@@ -672,10 +672,6 @@ fn describe(taps: &[u64]) -> String {
     }
 }
 
-fn bits<S: Scalar>(v: S) -> u64 {
-    u64::from_le_bytes(v.to_le_bytes())
-}
-
 impl StoredState {
     /// The checkpoint this state is (for `Session::restore` of the run's scene): the world bit
     /// for bit, read from the exact decimals as written, the taps done and the RNG. The
@@ -691,14 +687,10 @@ impl StoredState {
             })
         };
         let field = |row: &[String], i: usize, what: &str| {
-            row.get(i).map(String::as_str).map_or_else(
-                || {
-                    Err(RunError::Input(format!(
-                        "states: tap {tap}: a row has no {what}"
-                    )))
-                },
-                |t| exact(t, what),
-            )
+            let text = row.get(i).ok_or_else(|| {
+                RunError::Input(format!("states: tap {tap}: a row has no {what}"))
+            })?;
+            exact(text, what)
         };
         let bodies = self
             .body_text

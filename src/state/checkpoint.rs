@@ -70,7 +70,8 @@ pub struct PointSnapshot {
     pub tangent_impulse: u64,
 }
 
-fn bits<S: Scalar>(v: S) -> u64 {
+/// A value's bits as a snapshot holds them (the inverse of `val`).
+pub(crate) fn bits<S: Scalar>(v: S) -> u64 {
     u64::from_le_bytes(v.to_le_bytes())
 }
 fn val<S: Scalar>(b: u64) -> S {
