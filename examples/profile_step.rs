@@ -14,18 +14,29 @@ fn go<S: Scalar>(kind: ShapeKind, soft: bool) {
     settle(&mut w, 20000).unwrap();
     let t = std::time::Instant::now();
     let mut steps = 0;
+    // Contact points summed over the steps (each step's passes run on the contacts it leaves):
+    // per-point costs are a pass's instructions divided by this times the passes per step.
+    let mut stepped_points = 0u64;
     for _ in 0..3 {
-        steps += polytap::protocol::tap::tap(&mut w, S::from_int(4), 20_000, None)
+        let mut first = true;
+        steps +=
+            polytap::protocol::tap::tap_watched(&mut w, S::from_int(4), 20_000, None, &mut |w| {
+                if !std::mem::take(&mut first) {
+                    stepped_points += w.contacts().iter().map(|c| c.count as u64).sum::<u64>();
+                }
+            })
             .unwrap()
             .steps;
     }
     let points: usize = w.contacts().iter().map(|c| c.count as usize).sum();
     println!(
-        "{kind} {} {}: {steps} steps, {:.3} ms/step, {} contacts / {points} points at rest",
+        "{kind} {} {}: {steps} steps, {:.3} ms/step, {} contacts / {points} points at rest, \
+         {stepped_points} contact points over the steps, vector path {}",
         S::NAME,
         if soft { "soft step" } else { "box2d 2.x" },
         t.elapsed().as_secs_f64() * 1e3 / steps as f64,
-        w.contacts().len()
+        w.contacts().len(),
+        polytap::num::simd::active().name()
     );
 }
 

@@ -420,6 +420,10 @@ pub fn parse_duration(s: &str) -> Result<Duration, String> {
 /// Entry point: returns the process exit code.
 pub fn main() -> i32 {
     let cli = Cli::parse();
+    // The vector-path switch (a speed choice; every path gives the same bits).
+    if let Err(m) = crate::num::simd::Path::from_env() {
+        return fail(EXIT_USAGE, m);
+    }
     match cli.command {
         Command::Run(args) => run_command(args),
         Command::Scene { command } => scene_command(command),

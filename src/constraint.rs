@@ -28,7 +28,8 @@
 //! [`Wide`]: crate::num::wide::Wide
 
 use crate::contact::Contact;
-use crate::num::wide::{self, LANES, Mask, Wide, WideVec};
+use crate::num::simd::{self, Path};
+use crate::num::wide::{LANES, Lanes, V2, Wide, WideMask, WideVec};
 use crate::num::{Rot, Scalar, Vec2};
 
 /// The colouring's overflow colour: contacts that found none of the 64 free.
@@ -179,12 +180,49 @@ pub(crate) fn prepare_block<S: Scalar>(p: &mut Prepared<S>, ma: S, mb: S) -> boo
 /// displacement and rotation since the start of the step, packed in one record so that a
 /// contact reads each of its bodies from one place. The world gathers its arrays into these
 /// before the passes and commits from them after.
+///
+/// Laid out as two rows of four values, `[v.x, v.y, w, spare]` and `[dp.x, dp.y, dq.c, dq.s]`,
+/// 32-byte aligned: a batch gathers a row of each of its four bodies with one load each and
+/// transposes them into fields of four lanes ([`gather_v`], [`gather_motion`]).
 #[derive(Copy, Clone, Debug, Default, PartialEq)]
+#[repr(C, align(32))]
 pub struct BodyState<S: Scalar> {
     pub v: Vec2<S>,
     pub w: S,
+    /// Unused: completes the velocity row (the passes write it with zero).
+    pub spare: S,
     pub dp: Vec2<S>,
     pub dq: Rot<S>,
+}
+
+impl<S: Scalar> BodyState<S> {
+    /// `[v.x, v.y, w, spare]`.
+    #[inline(always)]
+    fn vel_row(&self) -> &[S; 4] {
+        // SAFETY: `repr(C)` of `Vec2<S>` (two `S`), `S`, `S`, `Vec2<S>`, `Rot<S>` (two `S`):
+        // eight `S` in a row with no padding between fields of one type, so the first four
+        // are a `[S; 4]` at the record's start.
+        unsafe { &*(self as *const Self as *const [S; 4]) }
+    }
+
+    #[inline(always)]
+    fn vel_row_mut(&mut self) -> &mut [S; 4] {
+        // SAFETY: as `vel_row`.
+        unsafe { &mut *(self as *mut Self as *mut [S; 4]) }
+    }
+
+    /// `[dp.x, dp.y, dq.c, dq.s]`.
+    #[inline(always)]
+    fn motion_row(&self) -> &[S; 4] {
+        // SAFETY: as `vel_row`; the last four of the eight.
+        unsafe { &*(self as *const Self as *const [S; 4]).add(1) }
+    }
+
+    #[inline(always)]
+    fn motion_row_mut(&mut self) -> &mut [S; 4] {
+        // SAFETY: as `motion_row`.
+        unsafe { &mut *(self as *mut Self as *mut [S; 4]).add(1) }
+    }
 }
 
 /// How a batch's contacts are solved: all contacts of a batch have the same number of points
@@ -268,7 +306,7 @@ pub(crate) struct Batch<S> {
     pub b_store: [u32; LANES],
     /// The contact in the cache per lane (`u32::MAX`: idle).
     pub contact: [u32; LANES],
-    pub wall: Mask,
+    pub wall: WideMask,
     pub n: WideVec<S>,
     pub n_a: WideVec<S>,
     pub n_b: WideVec<S>,
@@ -299,70 +337,61 @@ pub struct Constraints<S: Scalar> {
     run: Vec<u32>,
 }
 
-/// The velocity and spin of each lane's body.
+/// The velocity and spin of each lane's body: one row per body, transposed.
 #[inline(always)]
-pub(crate) fn gather_v<S: Scalar>(
-    state: &[BodyState<S>],
-    idx: &[u32; LANES],
-) -> (WideVec<S>, Wide<S>) {
-    let mut v = WideVec::ZERO;
-    let mut w = Wide::ZERO;
-    for l in 0..LANES {
-        let s = &state[idx[l] as usize];
-        v.x.0[l] = s.v.x;
-        v.y.0[l] = s.v.y;
-        w.0[l] = s.w;
-    }
-    (v, w)
+pub(crate) fn gather_v<R: Lanes>(state: &[BodyState<R::S>], idx: &[u32; LANES]) -> (V2<R>, R) {
+    let row = |l: usize| state[idx[l] as usize].vel_row();
+    let [x, y, w, _] = R::transpose([
+        R::load_row(row(0)),
+        R::load_row(row(1)),
+        R::load_row(row(2)),
+        R::load_row(row(3)),
+    ]);
+    (V2 { x, y }, w)
 }
 
 /// The displacement and rotation since the start of the step of each lane's body.
 #[inline(always)]
-pub(crate) fn gather_motion<S: Scalar>(
-    state: &[BodyState<S>],
+pub(crate) fn gather_motion<R: Lanes>(
+    state: &[BodyState<R::S>],
     idx: &[u32; LANES],
-) -> (WideVec<S>, Wide<S>, Wide<S>) {
-    let mut dp = WideVec::ZERO;
-    let (mut c, mut s) = (Wide::ZERO, Wide::ZERO);
-    for l in 0..LANES {
-        let b = &state[idx[l] as usize];
-        dp.x.0[l] = b.dp.x;
-        dp.y.0[l] = b.dp.y;
-        c.0[l] = b.dq.c;
-        s.0[l] = b.dq.s;
+) -> (V2<R>, R, R) {
+    let row = |l: usize| state[idx[l] as usize].motion_row();
+    let [x, y, c, s] = R::transpose([
+        R::load_row(row(0)),
+        R::load_row(row(1)),
+        R::load_row(row(2)),
+        R::load_row(row(3)),
+    ]);
+    (V2 { x, y }, c, s)
+}
+
+/// Each lane's velocity and spin back to its body, lanes in order (idle lanes all write the
+/// scratch body; nothing reads what they leave there).
+#[inline(always)]
+pub(crate) fn scatter_v<R: Lanes>(
+    state: &mut [BodyState<R::S>],
+    idx: &[u32; LANES],
+    v: V2<R>,
+    w: R,
+) {
+    let rows = R::transpose([v.x, v.y, w, R::zero()]);
+    for (row, &i) in rows.into_iter().zip(idx) {
+        row.store_row(state[i as usize].vel_row_mut());
     }
-    (dp, c, s)
 }
 
 #[inline(always)]
-pub(crate) fn scatter_v<S: Scalar>(
-    state: &mut [BodyState<S>],
+pub(crate) fn scatter_motion<R: Lanes>(
+    state: &mut [BodyState<R::S>],
     idx: &[u32; LANES],
-    v: WideVec<S>,
-    w: Wide<S>,
+    dp: V2<R>,
+    c: R,
+    s: R,
 ) {
-    for l in 0..LANES {
-        let s = &mut state[idx[l] as usize];
-        s.v = Vec2::new(v.x.0[l], v.y.0[l]);
-        s.w = w.0[l];
-    }
-}
-
-#[inline(always)]
-pub(crate) fn scatter_motion<S: Scalar>(
-    state: &mut [BodyState<S>],
-    idx: &[u32; LANES],
-    dp: WideVec<S>,
-    c: Wide<S>,
-    s: Wide<S>,
-) {
-    for l in 0..LANES {
-        let b = &mut state[idx[l] as usize];
-        b.dp = Vec2::new(dp.x.0[l], dp.y.0[l]);
-        b.dq = Rot {
-            c: c.0[l],
-            s: s.0[l],
-        };
+    let rows = R::transpose([dp.x, dp.y, c, s]);
+    for (row, &i) in rows.into_iter().zip(idx) {
+        row.store_row(state[i as usize].motion_row_mut());
     }
 }
 
@@ -453,20 +482,39 @@ impl<S: Scalar> Constraints<S> {
     /// Apply the accumulated impulses (the 2.x solver once per step, the soft step at the
     /// start of every sub-step), in solve order.
     pub fn warm_start(&mut self, state: &mut [BodyState<S>]) {
-        for g in &mut self.batches {
-            let (mut va, mut wa) = gather_v(state, &g.a);
-            let (mut vb, mut wb) = gather_v(state, &g.b);
-            for p in &mut g.p[..g.kind.points()] {
-                p.total_normal_impulse += p.normal_impulse;
-                let (ln, lt) = (p.normal_impulse, p.tangent_impulse);
-                va -= g.n_a.scale(ln) + g.t_a.scale(lt);
-                vb += g.n_b.scale(ln) + g.t_b.scale(lt);
-                wa -= p.wn_a * ln + p.wt_a * lt;
-                wb += p.wn_b * ln + p.wt_b * lt;
-            }
-            scatter_v(state, &g.a, va, wa);
-            scatter_v(state, &g.b_store, vb, wb);
+        match simd::active() {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `active` gives the AVX2 path only where the processor has AVX2.
+            Path::Avx2 => unsafe { warm_start_avx2(self, state) },
+            #[cfg(target_arch = "x86_64")]
+            Path::Sse2 => warm_start_with::<S::Sse2>(self, state),
+            _ => warm_start_with::<Wide<S>>(self, state),
         }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn warm_start_avx2<S: Scalar>(cs: &mut Constraints<S>, state: &mut [BodyState<S>]) {
+    warm_start_with::<S::Avx2>(cs, state)
+}
+
+#[inline(always)]
+fn warm_start_with<R: Lanes>(cs: &mut Constraints<R::S>, state: &mut [BodyState<R::S>]) {
+    for g in &mut cs.batches {
+        let (mut va, mut wa) = gather_v::<R>(state, &g.a);
+        let (mut vb, mut wb) = gather_v::<R>(state, &g.b);
+        let (n_a, n_b, t_a, t_b) = (g.n_a.load(), g.n_b.load(), g.t_a.load(), g.t_b.load());
+        for p in &mut g.p[..g.kind.points()] {
+            let (ln, lt): (R, R) = (p.normal_impulse.get::<R>(), p.tangent_impulse.get::<R>());
+            (p.total_normal_impulse.get::<R>() + ln).store(&mut p.total_normal_impulse);
+            va -= n_a.scale(ln) + t_a.scale(lt);
+            vb += n_b.scale(ln) + t_b.scale(lt);
+            wa = wa - (p.wn_a.get::<R>() * ln + p.wt_a.get::<R>() * lt);
+            wb = wb + (p.wn_b.get::<R>() * ln + p.wt_b.get::<R>() * lt);
+        }
+        scatter_v(state, &g.a, va, wa);
+        scatter_v(state, &g.b_store, vb, wb);
     }
 }
 
@@ -480,16 +528,12 @@ fn pack<S: Scalar>(g: &mut Batch<S>, l: usize, i: u32, c: &Contact<S>, q: &Prepa
         g.b_store[l] = c.b;
     }
     g.contact[l] = i;
-    g.wall[l] = wall;
-    let put = |w: &mut WideVec<S>, v: Vec2<S>| {
-        w.x.0[l] = v.x;
-        w.y.0[l] = v.y;
-    };
-    put(&mut g.n, c.normal);
-    put(&mut g.n_a, q.n_a);
-    put(&mut g.n_b, q.n_b);
-    put(&mut g.t_a, q.t_a);
-    put(&mut g.t_b, q.t_b);
+    g.wall.set(l, wall);
+    g.n.set(l, c.normal);
+    g.n_a.set(l, q.n_a);
+    g.n_b.set(l, q.n_b);
+    g.t_a.set(l, q.t_a);
+    g.t_b.set(l, q.t_b);
     g.i_a.0[l] = q.i_a;
     g.i_b.0[l] = q.i_b;
     g.friction.0[l] = c.friction;
@@ -534,48 +578,53 @@ fn pack<S: Scalar>(g: &mut Batch<S>, l: usize, i: u32, c: &Contact<S>, q: &Prepa
 /// the velocities (a wall contact's B side changes by exact zeros and is not stored) and
 /// returns the new impulses.
 #[inline(always)]
-pub(crate) fn block_lcp<S: Scalar>(
-    g: &Batch<S>,
-    bias: [Wide<S>; 2],
-    va: &mut WideVec<S>,
-    vb: &mut WideVec<S>,
-    wa: &mut Wide<S>,
-    wb: &mut Wide<S>,
-) -> [Wide<S>; 2] {
-    let z = Wide::ZERO;
+pub(crate) fn block_lcp<R: Lanes>(
+    g: &Batch<R::S>,
+    bias: [R; 2],
+    va: &mut V2<R>,
+    vb: &mut V2<R>,
+    wa: &mut R,
+    wb: &mut R,
+) -> [R; 2] {
+    let z = R::zero();
     let [p1, p2] = &g.p;
-    let (a1, a2) = (p1.normal_impulse, p2.normal_impulse);
-    let dv = g.n.dot(*vb - *va);
-    let vn1 = dv + *wb * p1.rn_b - *wa * p1.rn_a;
-    let vn2 = dv + *wb * p2.rn_b - *wa * p2.rn_a;
-    let [k11, k12, k22] = g.k;
-    let [i11, i12, i21, i22] = g.inv_k;
+    let (a1, a2) = (p1.normal_impulse.get::<R>(), p2.normal_impulse.get::<R>());
+    let dv = g.n.load().dot(*vb - *va);
+    let vn1 = dv + *wb * p1.rn_b.get::<R>() - *wa * p1.rn_a.get::<R>();
+    let vn2 = dv + *wb * p2.rn_b.get::<R>() - *wa * p2.rn_a.get::<R>();
+    let (k11, k12, k22) = (g.k[0].get::<R>(), g.k[1].get::<R>(), g.k[2].get::<R>());
+    let (i11, i12, i21, i22) = (
+        g.inv_k[0].get::<R>(),
+        g.inv_k[1].get::<R>(),
+        g.inv_k[2].get::<R>(),
+        g.inv_k[3].get::<R>(),
+    );
     let bx = vn1 - bias[0] - (k11 * a1 + k12 * a2);
     let by = vn2 - bias[1] - (k12 * a1 + k22 * a2);
     // Both active; point 1 only; point 2 only; neither; else keep the impulses.
     let both = (-(i11 * bx + i12 * by), -(i21 * bx + i22 * by));
-    let ok_both = wide::and(both.0.ge(z), both.1.ge(z));
-    let only1 = -(p1.normal_mass * bx);
-    let ok1 = wide::and(only1.ge(z), (k12 * only1 + by).ge(z));
-    let only2 = -(p2.normal_mass * by);
-    let ok2 = wide::and(only2.ge(z), (k12 * only2 + bx).ge(z));
-    let ok0 = wide::and(bx.ge(z), by.ge(z));
-    let x1 = Wide::select(
+    let ok_both = R::and(both.0.ge(z), both.1.ge(z));
+    let only1 = -(p1.normal_mass.get::<R>() * bx);
+    let ok1 = R::and(only1.ge(z), (k12 * only1 + by).ge(z));
+    let only2 = -(p2.normal_mass.get::<R>() * by);
+    let ok2 = R::and(only2.ge(z), (k12 * only2 + bx).ge(z));
+    let ok0 = R::and(bx.ge(z), by.ge(z));
+    let x1 = R::select(
         ok_both,
         both.0,
-        Wide::select(ok1, only1, Wide::select(ok2, z, Wide::select(ok0, z, a1))),
+        R::select(ok1, only1, R::select(ok2, z, R::select(ok0, z, a1))),
     );
-    let x2 = Wide::select(
+    let x2 = R::select(
         ok_both,
         both.1,
-        Wide::select(ok1, z, Wide::select(ok2, only2, Wide::select(ok0, z, a2))),
+        R::select(ok1, z, R::select(ok2, only2, R::select(ok0, z, a2))),
     );
     let (d1, d2) = (x1 - a1, x2 - a2);
     let d = d1 + d2;
-    *va -= g.n_a.scale(d);
-    *vb += g.n_b.scale(d);
-    *wa -= p1.wn_a * d1 + p2.wn_a * d2;
-    *wb += p1.wn_b * d1 + p2.wn_b * d2;
+    *va -= g.n_a.load().scale(d);
+    *vb += g.n_b.load().scale(d);
+    *wa = *wa - (p1.wn_a.get::<R>() * d1 + p2.wn_a.get::<R>() * d2);
+    *wb = *wb + (p1.wn_b.get::<R>() * d1 + p2.wn_b.get::<R>() * d2);
     [x1, x2]
 }
 

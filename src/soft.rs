@@ -104,7 +104,8 @@ use crate::constraint::{
     self, Bodies, BodyState, Constraints, Kind, Point, Prepared, gather_motion, gather_v, scatter_v,
 };
 use crate::contact::Contact;
-use crate::num::wide::{Wide, WideVec};
+use crate::num::simd::{self, Path};
+use crate::num::wide::{Lanes, V2, Wide};
 use crate::num::{Scalar, Vec2};
 
 /// The soft constraint's coefficients for one frequency (Box2D v3's `b2Softness`).
@@ -229,88 +230,148 @@ pub fn solve<S: Scalar, const RELAX: bool>(
     state: &mut [BodyState<S>],
     k: &SoftStep<S>,
 ) {
-    let (zero, one) = (Wide::ZERO, Wide::splat(S::ONE));
+    match simd::active() {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `active` gives the AVX2 path only where the processor has AVX2.
+        Path::Avx2 => unsafe { solve_avx2::<S, RELAX>(cs, state, k) },
+        #[cfg(target_arch = "x86_64")]
+        Path::Sse2 => solve_with::<S::Sse2, RELAX>(cs, state, k),
+        _ => solve_with::<Wide<S>, RELAX>(cs, state, k),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn solve_avx2<S: Scalar, const RELAX: bool>(
+    cs: &mut Constraints<S>,
+    state: &mut [BodyState<S>],
+    k: &SoftStep<S>,
+) {
+    solve_with::<S::Avx2, RELAX>(cs, state, k)
+}
+
+#[inline(always)]
+fn solve_with<R: Lanes, const RELAX: bool>(
+    cs: &mut Constraints<R::S>,
+    state: &mut [BodyState<R::S>],
+    k: &SoftStep<R::S>,
+) {
+    let (zero, one) = (R::zero(), R::splat(R::S::ONE));
     let soft = if RELAX {
         Softness {
-            bias_rate: S::ZERO,
-            mass_scale: S::ONE,
-            impulse_scale: S::ZERO,
+            bias_rate: R::S::ZERO,
+            mass_scale: R::S::ONE,
+            impulse_scale: R::S::ZERO,
         }
     } else {
         k.softness
     };
     let (bias_rate, soft_mass, soft_impulse) = (
-        Wide::splat(soft.bias_rate),
-        Wide::splat(soft.mass_scale),
-        Wide::splat(soft.impulse_scale),
+        R::splat(soft.bias_rate),
+        R::splat(soft.mass_scale),
+        R::splat(soft.impulse_scale),
     );
-    let min_bias = Wide::splat(-k.contact_speed);
-    let slop = Wide::splat(k.slop);
-    let inv_h = Wide::splat(k.inv_h);
+    let min_bias = R::splat(-k.contact_speed);
+    let slop = R::splat(k.slop);
+    let inv_h = R::splat(k.inv_h);
     for g in &mut cs.batches {
-        let wall = g.wall;
-        let (mut va, mut wa) = gather_v(state, &g.a);
-        let (mut vb, mut wb) = gather_v(state, &g.b);
-        let (dpa, qac, qas) = gather_motion(state, &g.a);
-        let (dpb, qbc, qbs) = gather_motion(state, &g.b);
-        let n = g.n;
+        let wall = R::load_mask(&g.wall);
+        let (mut va, mut wa) = gather_v::<R>(state, &g.a);
+        let (mut vb, mut wb) = gather_v::<R>(state, &g.b);
+        let (dpa, qac, qas) = gather_motion::<R>(state, &g.a);
+        let (dpb, qbc, qbs) = gather_motion::<R>(state, &g.b);
+        let n = g.n.load::<R>();
+        let (n_a, n_b) = (g.n_a.load::<R>(), g.n_b.load::<R>());
         let s0 = n.dot(dpb - dpa);
-        let separation = |p: &Point<S>| {
-            let side_b = Wide::select(wall, p.nr_b, qbc * p.nr_b + qbs * p.rn_b);
-            s0 + p.base + side_b - (qac * p.nr_a + qas * p.rn_a)
+        let motion = Motion {
+            s0,
+            wall,
+            qac,
+            qas,
+            qbc,
+            qbs,
         };
         let count = g.kind.points();
         if RELAX && g.kind == Kind::Block {
             // Both normal impulses at once (the 2.x block LCP) for the targets v_n ≥ −s/h
             // (speculative) or v_n ≥ 0.
-            let target = [0, 1].map(|j| {
-                let s = separation(&g.p[j]);
-                Wide::select(s.gt(zero), -(s * inv_h), zero)
-            });
+            let (s1, s2) = (motion.separation(&g.p[0]), motion.separation(&g.p[1]));
+            let target = [
+                R::select(s1.gt(zero), -(s1 * inv_h), zero),
+                R::select(s2.gt(zero), -(s2 * inv_h), zero),
+            ];
             let x = constraint::block_lcp(g, target, &mut va, &mut vb, &mut wa, &mut wb);
             for (p, x) in g.p.iter_mut().zip(x) {
-                p.total_normal_impulse += x - p.normal_impulse;
-                p.normal_impulse = x;
+                (p.total_normal_impulse.get::<R>() + (x - p.normal_impulse.get::<R>()))
+                    .store(&mut p.total_normal_impulse);
+                x.store(&mut p.normal_impulse);
             }
         } else {
             for p in &mut g.p[..count] {
-                let s = separation(p);
+                let s = motion.separation(p);
                 // Both biases, then a select: whether a point is speculative is data.
                 let speculative_bias = s * inv_h;
                 let soft_bias = (bias_rate * (s + slop).min(zero)).max(min_bias);
                 let speculative = s.gt(zero);
-                let bias = Wide::select(speculative, speculative_bias, soft_bias);
-                let mass_scale = Wide::select(speculative, one, soft_mass);
-                let impulse_scale = Wide::select(speculative, zero, soft_impulse);
-                let vn = n.dot(vb - va) + wb * p.rn_b - wa * p.rn_a;
-                let old = p.normal_impulse;
-                let new = (old - p.normal_mass * (mass_scale * vn + bias) - impulse_scale * old)
+                let bias = R::select(speculative, speculative_bias, soft_bias);
+                let mass_scale = R::select(speculative, one, soft_mass);
+                let impulse_scale = R::select(speculative, zero, soft_impulse);
+                let vn = n.dot(vb - va) + wb * p.rn_b.get::<R>() - wa * p.rn_a.get::<R>();
+                let old = p.normal_impulse.get::<R>();
+                let new = (old
+                    - p.normal_mass.get::<R>() * (mass_scale * vn + bias)
+                    - impulse_scale * old)
                     .max(zero);
                 let lambda = new - old;
-                p.normal_impulse = new;
-                p.total_normal_impulse += lambda;
-                va -= g.n_a.scale(lambda);
-                wa -= p.wn_a * lambda;
-                vb = WideVec::select(wall, vb, vb + g.n_b.scale(lambda));
-                wb = Wide::select(wall, wb, wb + p.wn_b * lambda);
+                new.store(&mut p.normal_impulse);
+                (p.total_normal_impulse.get::<R>() + lambda).store(&mut p.total_normal_impulse);
+                va -= n_a.scale(lambda);
+                wa = wa - p.wn_a.get::<R>() * lambda;
+                vb = V2::select(wall, vb, vb + n_b.scale(lambda));
+                wb = R::select(wall, wb, wb + p.wn_b.get::<R>() * lambda);
             }
         }
         if RELAX {
             let t = n.rperp();
+            let friction = g.friction.get::<R>();
+            let (t_a, t_b) = (g.t_a.load::<R>(), g.t_b.load::<R>());
             for p in &mut g.p[..count] {
-                let vt = t.dot(vb - va) + wb * p.rt_b - wa * p.rt_a;
-                let max_f = g.friction * p.normal_impulse;
-                let new = (p.tangent_impulse - p.tangent_mass * vt).clamp(-max_f, max_f);
-                let lambda = new - p.tangent_impulse;
-                p.tangent_impulse = new;
-                va -= g.t_a.scale(lambda);
-                wa -= p.wt_a * lambda;
-                vb = WideVec::select(wall, vb, vb + g.t_b.scale(lambda));
-                wb = Wide::select(wall, wb, wb + p.wt_b * lambda);
+                let vt = t.dot(vb - va) + wb * p.rt_b.get::<R>() - wa * p.rt_a.get::<R>();
+                let old = p.tangent_impulse.get::<R>();
+                let max_f = friction * p.normal_impulse.get::<R>();
+                let new = (old - p.tangent_mass.get::<R>() * vt).clamp(-max_f, max_f);
+                let lambda = new - old;
+                new.store(&mut p.tangent_impulse);
+                va -= t_a.scale(lambda);
+                wa = wa - p.wt_a.get::<R>() * lambda;
+                vb = V2::select(wall, vb, vb + t_b.scale(lambda));
+                wb = R::select(wall, wb, wb + p.wt_b.get::<R>() * lambda);
             }
         }
         scatter_v(state, &g.a, va, wa);
         scatter_v(state, &g.b_store, vb, wb);
+    }
+}
+
+/// What a batch's current separations need: `n·(dp_b − dp_a)` and each lane's two rotations
+/// since the start of the step (a wall lane's box side does not rotate).
+struct Motion<R: Lanes> {
+    s0: R,
+    wall: R::Mask,
+    qac: R,
+    qas: R,
+    qbc: R,
+    qbs: R,
+}
+
+impl<R: Lanes> Motion<R> {
+    /// `s0 + base + n·(q_b r_b) − n·(q_a r_a)`.
+    #[inline(always)]
+    fn separation(&self, p: &Point<R::S>) -> R {
+        let (nr_b, rn_b): (R, R) = (p.nr_b.get::<R>(), p.rn_b.get::<R>());
+        let side_b = R::select(self.wall, nr_b, self.qbc * nr_b + self.qbs * rn_b);
+        self.s0 + p.base.get::<R>() + side_b
+            - (self.qac * p.nr_a.get::<R>() + self.qas * p.rn_a.get::<R>())
     }
 }
 
@@ -328,9 +389,8 @@ pub fn restitution<S: Scalar>(cs: &mut Constraints<S>, state: &mut [BodyState<S>
         }
         let (a, b) = (g.a[l] as usize, g.b[l] as usize);
         let (mut va, mut vb, mut wa, mut wb) = (state[a].v, state[b].v, state[a].w, state[b].w);
-        let lane = |w: &WideVec<S>| Vec2::new(w.x.0[l], w.y.0[l]);
-        let n = lane(&g.n);
-        let (n_a, n_b) = (lane(&g.n_a), lane(&g.n_b));
+        let n = g.n.lane(l);
+        let (n_a, n_b) = (g.n_a.lane(l), g.n_b.lane(l));
         let count = g.kind.points();
         let hit =
             |p: &Point<S>| p.approach.0[l] <= -threshold && p.total_normal_impulse.0[l] != S::ZERO;

@@ -59,7 +59,8 @@ use crate::constraint::{
     scatter_v,
 };
 use crate::contact::Contact;
-use crate::num::wide::Wide;
+use crate::num::simd::{self, Path};
+use crate::num::wide::{Lanes, Wide};
 use crate::num::{Scalar, Vec2};
 
 /// Pre-step: for every contact of the cache, its per-step data (`prepared[i]` for
@@ -120,39 +121,61 @@ pub fn prestep<S: Scalar>(
 /// A wall contact's B side (the box) changes by exact zeros (its inverse mass and inertia are
 /// zero) and is written to the scratch body, so it needs no select.
 pub fn solve_velocity<S: Scalar>(cs: &mut Constraints<S>, state: &mut [BodyState<S>]) {
+    match simd::active() {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `active` gives the AVX2 path only where the processor has AVX2.
+        Path::Avx2 => unsafe { solve_velocity_avx2(cs, state) },
+        #[cfg(target_arch = "x86_64")]
+        Path::Sse2 => solve_velocity_with::<S::Sse2>(cs, state),
+        _ => solve_velocity_with::<Wide<S>>(cs, state),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn solve_velocity_avx2<S: Scalar>(cs: &mut Constraints<S>, state: &mut [BodyState<S>]) {
+    solve_velocity_with::<S::Avx2>(cs, state)
+}
+
+#[inline(always)]
+fn solve_velocity_with<R: Lanes>(cs: &mut Constraints<R::S>, state: &mut [BodyState<R::S>]) {
     for g in &mut cs.batches {
-        let (mut va, mut wa) = gather_v(state, &g.a);
-        let (mut vb, mut wb) = gather_v(state, &g.b);
-        let n = g.n;
+        let (mut va, mut wa) = gather_v::<R>(state, &g.a);
+        let (mut vb, mut wb) = gather_v::<R>(state, &g.b);
+        let n = g.n.load::<R>();
         let t = n.rperp();
+        let friction = g.friction.get::<R>();
+        let (n_a, n_b, t_a, t_b) = (g.n_a.load(), g.n_b.load(), g.t_a.load(), g.t_b.load());
         let count = g.kind.points();
         for p in &mut g.p[..count] {
-            let vt = t.dot(vb - va) + wb * p.rt_b - wa * p.rt_a;
-            let max_f = g.friction * p.normal_impulse;
-            let new = (p.tangent_impulse - p.tangent_mass * vt).clamp(-max_f, max_f);
-            let lambda = new - p.tangent_impulse;
-            p.tangent_impulse = new;
-            va -= g.t_a.scale(lambda);
-            vb += g.t_b.scale(lambda);
-            wa -= p.wt_a * lambda;
-            wb += p.wt_b * lambda;
+            let vt = t.dot(vb - va) + wb * p.rt_b.get::<R>() - wa * p.rt_a.get::<R>();
+            let old = p.tangent_impulse.get::<R>();
+            let max_f = friction * p.normal_impulse.get::<R>();
+            let new = (old - p.tangent_mass.get::<R>() * vt).clamp(-max_f, max_f);
+            let lambda = new - old;
+            new.store(&mut p.tangent_impulse);
+            va -= t_a.scale(lambda);
+            vb += t_b.scale(lambda);
+            wa = wa - p.wt_a.get::<R>() * lambda;
+            wb = wb + p.wt_b.get::<R>() * lambda;
         }
         if g.kind == Kind::Block {
-            let bias = [g.p[0].approach, g.p[1].approach];
+            let bias = [g.p[0].approach.get::<R>(), g.p[1].approach.get::<R>()];
             let x = constraint::block_lcp(g, bias, &mut va, &mut vb, &mut wa, &mut wb);
-            g.p[0].normal_impulse = x[0];
-            g.p[1].normal_impulse = x[1];
+            x[0].store(&mut g.p[0].normal_impulse);
+            x[1].store(&mut g.p[1].normal_impulse);
         } else {
-            let zero = Wide::ZERO;
+            let zero = R::zero();
             for p in &mut g.p[..count] {
-                let vn = n.dot(vb - va) + wb * p.rn_b - wa * p.rn_a;
-                let new = (p.normal_impulse - p.normal_mass * (vn - p.approach)).max(zero);
-                let lambda = new - p.normal_impulse;
-                p.normal_impulse = new;
-                va -= g.n_a.scale(lambda);
-                vb += g.n_b.scale(lambda);
-                wa -= p.wn_a * lambda;
-                wb += p.wn_b * lambda;
+                let vn = n.dot(vb - va) + wb * p.rn_b.get::<R>() - wa * p.rn_a.get::<R>();
+                let old = p.normal_impulse.get::<R>();
+                let new = (old - p.normal_mass.get::<R>() * (vn - p.approach.get::<R>())).max(zero);
+                let lambda = new - old;
+                new.store(&mut p.normal_impulse);
+                va -= n_a.scale(lambda);
+                vb += n_b.scale(lambda);
+                wa = wa - p.wn_a.get::<R>() * lambda;
+                wb = wb + p.wn_b.get::<R>() * lambda;
             }
         }
         scatter_v(state, &g.a, va, wa);
@@ -182,32 +205,71 @@ pub fn solve_position<S: Scalar>(
     state: &mut [BodyState<S>],
     p: &SolverParams<S>,
 ) -> S {
-    let zero = Wide::ZERO;
-    let beta = Wide::splat(p.baumgarte);
-    let slop = Wide::splat(p.linear_slop);
-    let max_c = Wide::splat(-p.max_linear_correction);
+    match simd::active() {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `active` gives the AVX2 path only where the processor has AVX2.
+        Path::Avx2 => unsafe { solve_position_avx2(cs, state, p) },
+        #[cfg(target_arch = "x86_64")]
+        Path::Sse2 => solve_position_with::<S::Sse2>(cs, state, p),
+        _ => solve_position_with::<Wide<S>>(cs, state, p),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn solve_position_avx2<S: Scalar>(
+    cs: &Constraints<S>,
+    state: &mut [BodyState<S>],
+    p: &SolverParams<S>,
+) -> S {
+    solve_position_with::<S::Avx2>(cs, state, p)
+}
+
+#[inline(always)]
+fn solve_position_with<R: Lanes>(
+    cs: &Constraints<R::S>,
+    state: &mut [BodyState<R::S>],
+    p: &SolverParams<R::S>,
+) -> R::S {
+    let zero = R::zero();
+    let beta = R::splat(p.baumgarte);
+    let slop = R::splat(p.linear_slop);
+    let max_c = R::splat(-p.max_linear_correction);
     let mut min_sep = zero;
     for g in &cs.batches {
-        let (mut dpa, mut ac, mut as_) = gather_motion(state, &g.a);
-        let (mut dpb, mut bc, mut bs) = gather_motion(state, &g.b);
+        let (mut dpa, mut ac, mut as_) = gather_motion::<R>(state, &g.a);
+        let (mut dpb, mut bc, mut bs) = gather_motion::<R>(state, &g.b);
+        let n = g.n.load::<R>();
+        let (n_a, n_b, i_a, i_b) = (
+            g.n_a.load(),
+            g.n_b.load(),
+            g.i_a.get::<R>(),
+            g.i_b.get::<R>(),
+        );
         for q in &g.p[..g.kind.all_points()] {
-            let side_a = ac * q.nr_a + as_ * q.rn_a;
-            let side_b = bc * q.nr_b + bs * q.rn_b;
-            let s = g.n.dot(dpb - dpa) + side_b - side_a + q.base;
+            let (nr_a, rn_a, nr_b, rn_b) = (
+                q.nr_a.get::<R>(),
+                q.rn_a.get::<R>(),
+                q.nr_b.get::<R>(),
+                q.rn_b.get::<R>(),
+            );
+            let side_a = ac * nr_a + as_ * rn_a;
+            let side_b = bc * nr_b + bs * rn_b;
+            let s = n.dot(dpb - dpa) + side_b - side_a + q.base.get::<R>();
             min_sep = min_sep.min(s);
             let corr = (beta * (s + slop)).clamp(max_c, zero);
-            let imp = -(corr * q.normal_mass);
-            dpa -= g.n_a.scale(imp);
-            let ta = -(g.i_a * (ac * q.rn_a - as_ * q.nr_a) * imp);
+            let imp = -(corr * q.normal_mass.get::<R>());
+            dpa -= n_a.scale(imp);
+            let ta = -(i_a * (ac * rn_a - as_ * nr_a) * imp);
             (ac, as_) = (ac - ta * as_, as_ + ta * ac);
-            dpb += g.n_b.scale(imp);
-            let tb = g.i_b * (bc * q.rn_b - bs * q.nr_b) * imp;
+            dpb += n_b.scale(imp);
+            let tb = i_b * (bc * rn_b - bs * nr_b) * imp;
             (bc, bs) = (bc - tb * bs, bs + tb * bc);
         }
         scatter_motion(state, &g.a, dpa, ac, as_);
         scatter_motion(state, &g.b_store, dpb, bc, bs);
     }
-    min_sep.0.into_iter().fold(S::ZERO, S::min)
+    min_sep.fold_min(R::S::ZERO)
 }
 
 #[cfg(test)]
@@ -268,6 +330,7 @@ mod tests {
         let still = BodyState {
             v: Vec2::ZERO,
             w: Fx::ZERO,
+            spare: Fx::ZERO,
             dp: Vec2::ZERO,
             dq: Rot::IDENTITY,
         };

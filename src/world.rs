@@ -382,6 +382,7 @@ impl<S: Scalar> World<S> {
         st.extend((0..=self.n).map(|i| BodyState {
             v: self.vel[i],
             w: self.angvel[i],
+            spare: S::ZERO,
             dp: Vec2::ZERO,
             dq: Rot::IDENTITY,
         }));

@@ -6,6 +6,15 @@
 use super::Scalar;
 
 impl Scalar for f64 {
+    #[cfg(target_arch = "x86_64")]
+    type Sse2 = super::simd::sse2::F64Sse2;
+    #[cfg(target_arch = "x86_64")]
+    type Avx2 = super::simd::avx2::F64Avx2;
+    #[cfg(not(target_arch = "x86_64"))]
+    type Sse2 = super::wide::Wide<f64>;
+    #[cfg(not(target_arch = "x86_64"))]
+    type Avx2 = super::wide::Wide<f64>;
+
     const NAME: &'static str = "f64";
     const BIT_REPRODUCIBLE: bool = false;
     const ZERO: Self = 0.0;

@@ -197,6 +197,15 @@ pub(crate) const fn ratio(num: i64, den: i64) -> Fx {
 }
 
 impl Scalar for Fx {
+    #[cfg(target_arch = "x86_64")]
+    type Sse2 = super::simd::sse2::FxSse2;
+    #[cfg(target_arch = "x86_64")]
+    type Avx2 = super::simd::avx2::FxAvx2;
+    #[cfg(not(target_arch = "x86_64"))]
+    type Sse2 = super::wide::Wide<Fx>;
+    #[cfg(not(target_arch = "x86_64"))]
+    type Avx2 = super::wide::Wide<Fx>;
+
     const NAME: &'static str = "fixed";
     const BIT_REPRODUCIBLE: bool = true;
     const ZERO: Self = Fx::ZERO;

@@ -25,6 +25,7 @@
 mod float;
 mod fx;
 pub mod rot;
+pub mod simd;
 pub mod trig;
 pub mod vec2;
 pub mod wide;
@@ -78,6 +79,13 @@ pub trait Scalar:
     /// The Horner factors of the small-angle Taylor series used by [`Rot::integrate`]:
     /// 1/2, 1/12, 1/30, 1/56 (cosine) and 1/6, 1/20, 1/42, 1/72 (sine), each correctly rounded.
     const TAYLOR: [Self; 8];
+
+    /// Four lanes of this scalar in SSE2 registers (`num/simd/sse2.rs`; `Wide<Self>` on
+    /// targets other than x86-64).
+    type Sse2: wide::Lanes<S = Self>;
+    /// Four lanes of this scalar in one AVX2 register (`num/simd/avx2.rs`; `Wide<Self>` on
+    /// targets other than x86-64). Only ever run after `simd::active` found AVX2.
+    type Avx2: wide::Lanes<S = Self>;
 
     /// Exact conversion of a small integer.
     fn from_int(i: i32) -> Self;

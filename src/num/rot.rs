@@ -5,6 +5,7 @@
 use super::{Scalar, Vec2, trig};
 
 #[derive(Copy, Clone, Debug, PartialEq)]
+#[repr(C)]
 pub struct Rot<S> {
     /// cos θ
     pub c: S,

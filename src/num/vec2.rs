@@ -5,6 +5,7 @@ use super::Scalar;
 use core::ops::{Add, AddAssign, Mul, Neg, Sub, SubAssign};
 
 #[derive(Copy, Clone, Debug, Default, PartialEq)]
+#[repr(C)]
 pub struct Vec2<S> {
     pub x: S,
     pub y: S,
