@@ -50,26 +50,26 @@ fn bits(v: __m256i) -> [i64; LANES] {
     out
 }
 
-/// `⌊a·b / 2³²⌋` per lane, wrapping (`sse2.rs` has the derivation).
+/// `⌊a·b / 2³²⌋` per lane, wrapping, on the operands biased to unsigned (`sse2.rs` has the
+/// derivation).
 #[inline(always)]
 fn mul4(a: __m256i, b: __m256i) -> __m256i {
     unsafe {
-        let zero = _mm256_setzero_si256();
-        let ah = _mm256_srli_epi64::<32>(a);
-        let bh = _mm256_srli_epi64::<32>(b);
-        let p0 = _mm256_mul_epu32(a, b);
-        let p1 = _mm256_mul_epu32(ah, b);
-        let p2 = _mm256_mul_epu32(a, bh);
+        let bias = _mm256_set1_epi64x(i64::MIN);
+        let (au, bu) = (_mm256_xor_si256(a, bias), _mm256_xor_si256(b, bias));
+        let ah = _mm256_srli_epi64::<32>(au);
+        let bh = _mm256_srli_epi64::<32>(bu);
+        let p0 = _mm256_mul_epu32(au, bu);
+        let p1 = _mm256_mul_epu32(ah, bu);
+        let p2 = _mm256_mul_epu32(au, bh);
         let p3 = _mm256_mul_epu32(ah, bh);
-        let sa = _mm256_cmpgt_epi64(zero, a);
-        let sb = _mm256_cmpgt_epi64(zero, b);
-        let t = _mm256_sub_epi64(
-            _mm256_sub_epi64(p3, _mm256_and_si256(b, sa)),
-            _mm256_and_si256(a, sb),
-        );
-        _mm256_add_epi64(
-            _mm256_add_epi64(_mm256_srli_epi64::<32>(p0), _mm256_add_epi64(p1, p2)),
-            _mm256_slli_epi64::<32>(t),
+        let corr = _mm256_add_epi64(_mm256_slli_epi64::<31>(au), _mm256_slli_epi64::<31>(bu));
+        _mm256_sub_epi64(
+            _mm256_add_epi64(
+                _mm256_add_epi64(_mm256_srli_epi64::<32>(p0), _mm256_add_epi64(p1, p2)),
+                _mm256_slli_epi64::<32>(p3),
+            ),
+            corr,
         )
     }
 }

@@ -3,23 +3,20 @@
 //!
 //! # The Q32.32 product in 32-bit pieces
 //!
-//! With `a = aₕ·2³² + aₗ` (`aₕ` signed, `aₗ` unsigned 32 bits) and `b` likewise, the scalar
-//! product `⌊a·b / 2³²⌋`, kept to 64 bits (two's complement, as `Fx`'s `imul`/shift keeps it), is
+//! `Fx`'s product is `⌊a·b / 2³²⌋` of the signed 128-bit `a·b`, kept to 64 bits (two's
+//! complement, as its `imul` and shift keep it). `pmuludq` multiplies unsigned 32-bit halves
+//! into 64 bits, so the operands are first biased to unsigned: `aᵘ = a + 2⁶³` (the top bit
+//! flipped), `aᵘ = aₕ·2³² + aₗ` with both halves unsigned. Then `a·b = aᵘbᵘ − 2⁶³(aᵘ + bᵘ) + 2¹²⁶`,
+//! and since `2⁶³(aᵘ + bᵘ)` and `2¹²⁶` are multiples of 2³² (the latter of 2⁹⁶, which vanishes
+//! mod 2⁶⁴ after the shift), per lane, exactly and wrapping:
 //!
 //! ```text
-//! ⌊aₗbₗ / 2³²⌋ + aₕbₗ + aₗbₕ + 2³²·aₕbₕ      (mod 2⁶⁴)
+//! p₀ = aₗbₗ, p₁ = aₕbₗ, p₂ = aₗbₕ, p₃ = aₕbₕ              (four pmuludq)
+//! ⌊a·b / 2³²⌋ = (p₀ >> 32) + p₁ + p₂ + (p₃ << 32) − (aᵘ << 31) − (bᵘ << 31)   (mod 2⁶⁴)
 //! ```
 //!
-//! exactly (the floor only touches the one term below 2³²). `pmuludq` multiplies unsigned
-//! 32-bit halves into 64 bits, so it is used on the unsigned views `aₕᵘ = aₕ + 2³²·[a < 0]`;
-//! the difference is `aₕbₗ = aₕᵘbₗ − 2³²·bₗ·[a < 0]` (and the same for `b`), and of `aₕbₕ` only the
-//! low 32 bits survive the factor 2³², which the unsigned views share. So, per lane:
-//!
-//! ```text
-//! p₀ = aₗbₗ, p₁ = aₕᵘbₗ, p₂ = aₗbₕᵘ, p₃ = aₕᵘbₕᵘ               (four pmuludq)
-//! t  = p₃ − (b & [a < 0]) − (a & [b < 0])                    (low 32 bits matter)
-//! ab = (p₀ >> 32) + p₁ + p₂ + (t << 32)                      (wrapping)
-//! ```
+//! (the floor only touches the one term below 2³²). The bias and the shifted halves of an
+//! operand used in several products are computed once (the compiler shares them).
 //!
 //! Signed 64-bit comparisons are not in SSE2 (`pcmpgtq` is SSE4.2): `a > b` is
 //! `aₕ > bₕ (signed) or (aₕ = bₕ and aₗ > bₗ (unsigned))` from 32-bit compares.
@@ -67,28 +64,24 @@ macro_rules! pair {
 
 // ---- Fx primitives, two lanes -------------------------------------------------------------
 
-/// All ones in the lanes whose value is negative.
-#[inline(always)]
-fn sign2(a: __m128i) -> __m128i {
-    unsafe { _mm_shuffle_epi32::<0xF5>(_mm_srai_epi32::<31>(a)) }
-}
-
 #[inline(always)]
 fn mul2(a: __m128i, b: __m128i) -> __m128i {
     unsafe {
-        let ah = _mm_srli_epi64::<32>(a);
-        let bh = _mm_srli_epi64::<32>(b);
-        let p0 = _mm_mul_epu32(a, b);
-        let p1 = _mm_mul_epu32(ah, b);
-        let p2 = _mm_mul_epu32(a, bh);
+        let bias = _mm_set1_epi64x(i64::MIN);
+        let (au, bu) = (_mm_xor_si128(a, bias), _mm_xor_si128(b, bias));
+        let ah = _mm_srli_epi64::<32>(au);
+        let bh = _mm_srli_epi64::<32>(bu);
+        let p0 = _mm_mul_epu32(au, bu);
+        let p1 = _mm_mul_epu32(ah, bu);
+        let p2 = _mm_mul_epu32(au, bh);
         let p3 = _mm_mul_epu32(ah, bh);
-        let t = _mm_sub_epi64(
-            _mm_sub_epi64(p3, _mm_and_si128(b, sign2(a))),
-            _mm_and_si128(a, sign2(b)),
-        );
-        _mm_add_epi64(
-            _mm_add_epi64(_mm_srli_epi64::<32>(p0), _mm_add_epi64(p1, p2)),
-            _mm_slli_epi64::<32>(t),
+        let corr = _mm_add_epi64(_mm_slli_epi64::<31>(au), _mm_slli_epi64::<31>(bu));
+        _mm_sub_epi64(
+            _mm_add_epi64(
+                _mm_add_epi64(_mm_srli_epi64::<32>(p0), _mm_add_epi64(p1, p2)),
+                _mm_slli_epi64::<32>(p3),
+            ),
+            corr,
         )
     }
 }
