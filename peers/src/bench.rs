@@ -7,6 +7,7 @@ use polytap::collide::Pose;
 use polytap::config::{SolverKind, WorldConfig};
 use polytap::estimate::thread_cpu_ms;
 use polytap::measure;
+use polytap::num::simd::{self, Path};
 use polytap::num::{Fx, Rot, Scalar, Vec2};
 use polytap::protocol::deposition::random_placement;
 use polytap::rng::Pcg32;
@@ -72,6 +73,8 @@ fn vertices(n: u8) -> Vec<(f64, f64)> {
 struct Polytap<S: Scalar> {
     w: World<S>,
     label: String,
+    /// The vector path its steps run on (`None`: the process's choice).
+    path: Option<Path>,
 }
 
 /// Which polytap solver a row runs.
@@ -86,6 +89,19 @@ enum Solver {
 }
 
 impl<S: Scalar> Polytap<S> {
+    /// The row on vector path `path` (`None`: the process's choice, "auto"); `Path::Scalar`
+    /// rows are labelled "vector paths off".
+    fn on(kind: ShapeKind, solver: Solver, path: Option<Path>) -> Self {
+        let mut p = Self::new(kind, solver);
+        p.path = path.map(Path::or_below);
+        match p.path {
+            Some(Path::Scalar) => p.label.push_str(" (vector paths off)"),
+            Some(q) => p.label.push_str(&format!(" ({})", q.name())),
+            None => {}
+        }
+        p
+    }
+
     fn new(kind: ShapeKind, solver: Solver) -> Self {
         let mut cfg = WorldConfig::<S>::paper(S::from_int(15));
         let label = match solver {
@@ -118,6 +134,7 @@ impl<S: Scalar> Polytap<S> {
         Polytap {
             w: World::new(cfg, vec![shape], &bodies).unwrap(),
             label,
+            path: None,
         }
     }
 }
@@ -130,7 +147,10 @@ impl<S: Scalar> Engine for Polytap<S> {
         self.w.tap(S::from_f64(gamma));
     }
     fn step(&mut self, _box_vy: f64) {
-        self.w.step().unwrap();
+        match self.path {
+            Some(p) => simd::with_path(p, || self.w.step()).0.unwrap(),
+            None => self.w.step().unwrap(),
+        }
     }
     fn bodies(&mut self) -> Vec<Body> {
         (0..self.w.body_count())
@@ -608,18 +628,24 @@ fn run_all(kind: ShapeKind, engines: &mut [Box<dyn Engine>], taps: usize) -> Vec
 }
 
 /// Run the bench for `shapes`, averaging `taps` taps per engine, and print the tables.
-pub fn bench(shapes: &[ShapeKind], taps: usize) {
+pub fn bench(shapes: &[ShapeKind], taps: usize, path: Option<Path>) {
+    let used = path.map_or_else(simd::active, Path::or_below);
     println!(
-        "Same scene, same run: 500 particles, {taps} taps at Γ = {GAMMA} after settling, δt = {DT:.6}. Per tap: the mean over the taps (after one untimed warm-up tap; the engines take turns tap by tap); time is thread CPU time inside the engine's step. Ratio = polytap Fx 20/20 ms per tap / engine ms per tap.\n"
+        "Same scene, same run: 500 particles, {taps} taps at Γ = {GAMMA} after settling, δt = {DT:.6}. Per tap: the mean over the taps (after one untimed warm-up tap; the engines take turns tap by tap); time is thread CPU time inside the engine's step. Ratio = polytap Fx 20/20 ms per tap / engine ms per tap. polytap's rows run on its {} vector path unless marked.\n",
+        used.name()
     );
+    let off = Some(Path::Scalar);
     for &kind in shapes {
         let mut engines: Vec<Box<dyn Engine>> = vec![
-            Box::new(Polytap::<Fx>::new(kind, Solver::Box2d2x(20, 20))),
-            Box::new(Polytap::<Fx>::new(kind, Solver::Box2d2x(8, 3))),
-            Box::new(Polytap::<Fx>::new(kind, Solver::SoftStep)),
-            Box::new(Polytap::<f64>::new(kind, Solver::Box2d2x(20, 20))),
-            Box::new(Polytap::<f64>::new(kind, Solver::Box2d2x(8, 3))),
-            Box::new(Polytap::<f64>::new(kind, Solver::SoftStep)),
+            Box::new(Polytap::<Fx>::on(kind, Solver::Box2d2x(20, 20), path)),
+            Box::new(Polytap::<Fx>::on(kind, Solver::Box2d2x(8, 3), path)),
+            Box::new(Polytap::<Fx>::on(kind, Solver::SoftStep, path)),
+            Box::new(Polytap::<f64>::on(kind, Solver::Box2d2x(20, 20), path)),
+            Box::new(Polytap::<f64>::on(kind, Solver::Box2d2x(8, 3), path)),
+            Box::new(Polytap::<f64>::on(kind, Solver::SoftStep, path)),
+            Box::new(Polytap::<Fx>::on(kind, Solver::Box2d2x(20, 20), off)),
+            Box::new(Polytap::<Fx>::on(kind, Solver::SoftStep, off)),
+            Box::new(Polytap::<f64>::on(kind, Solver::SoftStep, off)),
             Box::new(rapier::Rapier::new(kind, 4)),
             Box::new(rapier::Rapier::new(kind, 20)),
         ];

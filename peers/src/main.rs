@@ -27,6 +27,11 @@ enum Command {
         /// Taps per engine, averaged (after settling).
         #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
         taps: u64,
+        /// The vector path of polytap's rows ("auto", "avx2", "sse2" or "scalar"), e.g. sse2
+        /// beside Box2D v3's SSE2 build; the rows marked "vector paths off" always run the
+        /// scalar path.
+        #[arg(long, default_value = "auto", value_parser = vector_path)]
+        polytap_path: VectorPath,
     },
     /// φ(Γ) descents in Box2D 2.3.1 and in polytap, one CSV per engine × shape × seed
     /// (FIDELITY.md). Resumes: runs already on disk are skipped.
@@ -75,10 +80,27 @@ fn shape(s: &str) -> Result<ShapeKind, String> {
         .ok_or_else(|| format!("{s:?}: a number of sides 3..=64, or disk"))
 }
 
+/// A `--polytap-path` value: a path, or `None` for "auto".
+#[derive(Clone, Copy, Debug)]
+struct VectorPath(Option<polytap::num::simd::Path>);
+
+fn vector_path(s: &str) -> Result<VectorPath, String> {
+    polytap::num::simd::Path::parse(s).map(VectorPath).ok_or_else(|| {
+        format!(
+            "{s:?} is not a vector path (allowed: {})",
+            polytap::num::simd::PATH_NAMES
+        )
+    })
+}
+
 fn main() {
     let result = match Cli::parse().command {
-        Command::Bench { shapes, taps } => {
-            bench::bench(&shapes, taps as usize);
+        Command::Bench {
+            shapes,
+            taps,
+            polytap_path,
+        } => {
+            bench::bench(&shapes, taps as usize, polytap_path.0);
             Ok(())
         }
         Command::Fidelity {

@@ -65,7 +65,13 @@ pub(crate) fn polygon_circle<S: Scalar>(
         return Some((n, separation, t.scale(u) + n.scale(w_mid)));
     }
     // Vertex region: the end of face k nearest to the centre.
-    let vi = if u < -h { k } else { (k + 1) % p.sides() };
+    let vi = if u < -h {
+        k
+    } else if k + 1 == p.sides() {
+        0
+    } else {
+        k + 1
+    };
     let v = p.vertices()[vi];
     let e = centre - v;
     let lim = total + margin;

@@ -234,10 +234,12 @@ pub fn max_separation<S: Scalar>(p: &Shape<S>, o: &Shape<S>, d: Vec2<S>, q: Rot<
     for forward in [true, false] {
         let mut k = k0;
         for _ in 0..half {
-            k = if forward {
-                (k + 1) % n
-            } else {
-                (k + n - 1) % n
+            // The neighbouring face, wrapping without a division.
+            k = match (forward, k) {
+                (true, k) if k + 1 == n => 0,
+                (true, k) => k + 1,
+                (false, 0) => n - 1,
+                (false, k) => k - 1,
             };
             if normals[k].dot(d) - floor_o <= best {
                 break;
