@@ -18,25 +18,33 @@ use crate::num::{Scalar, Vec2};
 
 /// Reused buffers of the sort and sweep (nothing here is simulation state).
 #[derive(Clone, Debug, Default)]
-pub struct SweepAndPrune {
+pub struct SweepAndPrune<S> {
     order: Vec<u32>,
+    /// Each body's bottom `y − extent`, by body.
+    bottom: Vec<S>,
+    /// In sweep order: the bottom, the centre's x and the extent of each body, so that the
+    /// sweep reads contiguous memory.
+    sorted: Vec<(S, S, S)>,
     /// The sweep's pairs, unsorted, and per body the start of its run in the sorted list.
     swept: Vec<u64>,
     start: Vec<u32>,
 }
 
-impl SweepAndPrune {
+impl<S: Scalar> SweepAndPrune<S> {
     /// All pairs `(i, j)`, `i < j`, whose boxes `centre ± extent` overlap, as keys
     /// `(i << 32) | j`, sorted ascending, written into `out`.
-    pub fn pairs<S: Scalar>(&mut self, pos: &[Vec2<S>], extent: &[S], out: &mut Vec<u64>) {
+    pub fn pairs(&mut self, pos: &[Vec2<S>], extent: &[S], out: &mut Vec<u64>) {
         let n = pos.len();
         if self.order.len() != n {
             self.order.clear();
             self.order.extend(0..n as u32);
         }
-        let bottom = |i: u32| pos[i as usize].y - extent[i as usize];
+        self.bottom.clear();
+        self.bottom
+            .extend(pos.iter().zip(extent).map(|(p, &e)| p.y - e));
+        let bottom = &self.bottom;
         let before = |a: u32, b: u32| {
-            let (ya, yb) = (bottom(a), bottom(b));
+            let (ya, yb) = (bottom[a as usize], bottom[b as usize]);
             ya < yb || (ya == yb && a < b)
         };
         // Insertion sort of the previous order.
@@ -49,17 +57,23 @@ impl SweepAndPrune {
             }
             self.order[j] = v;
         }
+        self.sorted.clear();
+        self.sorted.extend(
+            self.order
+                .iter()
+                .map(|&i| (bottom[i as usize], pos[i as usize].x, extent[i as usize])),
+        );
         self.swept.clear();
         for k in 0..n {
             let i = self.order[k];
             let (pi, ei) = (pos[i as usize], extent[i as usize]);
             let top = pi.y + ei;
-            for &j in &self.order[k + 1..] {
-                let (pj, ej) = (pos[j as usize], extent[j as usize]);
-                if pj.y - ej > top {
+            for (m, &(bj, xj, ej)) in self.sorted[k + 1..].iter().enumerate() {
+                if bj > top {
                     break;
                 }
-                if (pj.x - pi.x).abs() <= ei + ej {
+                if (xj - pi.x).abs() <= ei + ej {
+                    let j = self.order[k + 1 + m];
                     let (a, b) = if i < j { (i, j) } else { (j, i) };
                     self.swept.push(((a as u64) << 32) | b as u64);
                 }

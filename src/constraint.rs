@@ -601,24 +601,32 @@ pub(crate) fn block_lcp<R: Lanes>(
     );
     let bx = vn1 - bias[0] - (k11 * a1 + k12 * a2);
     let by = vn2 - bias[1] - (k12 * a1 + k22 * a2);
-    // Both active; point 1 only; point 2 only; neither; else keep the impulses.
+    // Both active; point 1 only; point 2 only; neither; else keep the impulses. A resting
+    // flat contact has both points active in every lane, and then the other cases' selects
+    // would all pick the first: skip them.
     let both = (-(i11 * bx + i12 * by), -(i21 * bx + i22 * by));
     let ok_both = R::and(both.0.ge(z), both.1.ge(z));
-    let only1 = -(p1.normal_mass.get::<R>() * bx);
-    let ok1 = R::and(only1.ge(z), (k12 * only1 + by).ge(z));
-    let only2 = -(p2.normal_mass.get::<R>() * by);
-    let ok2 = R::and(only2.ge(z), (k12 * only2 + bx).ge(z));
-    let ok0 = R::and(bx.ge(z), by.ge(z));
-    let x1 = R::select(
-        ok_both,
-        both.0,
-        R::select(ok1, only1, R::select(ok2, z, R::select(ok0, z, a1))),
-    );
-    let x2 = R::select(
-        ok_both,
-        both.1,
-        R::select(ok1, z, R::select(ok2, only2, R::select(ok0, z, a2))),
-    );
+    let (x1, x2) = if R::all(ok_both) {
+        both
+    } else {
+        let only1 = -(p1.normal_mass.get::<R>() * bx);
+        let ok1 = R::and(only1.ge(z), (k12 * only1 + by).ge(z));
+        let only2 = -(p2.normal_mass.get::<R>() * by);
+        let ok2 = R::and(only2.ge(z), (k12 * only2 + bx).ge(z));
+        let ok0 = R::and(bx.ge(z), by.ge(z));
+        (
+            R::select(
+                ok_both,
+                both.0,
+                R::select(ok1, only1, R::select(ok2, z, R::select(ok0, z, a1))),
+            ),
+            R::select(
+                ok_both,
+                both.1,
+                R::select(ok1, z, R::select(ok2, only2, R::select(ok0, z, a2))),
+            ),
+        )
+    };
     let (d1, d2) = (x1 - a1, x2 - a2);
     let d = d1 + d2;
     *va -= g.n_a.load().scale(d);

@@ -195,7 +195,7 @@ impl std::error::Error for StepError {}
 /// Buffers reused from step to step (not simulation state).
 #[derive(Clone, Debug, Default)]
 struct Scratch<S: Scalar> {
-    sap: SweepAndPrune,
+    sap: SweepAndPrune<S>,
     pairs: Vec<u64>,
     next: Vec<Contact<S>>,
     /// This step's constraint data: per contact, then in batches in solve order.

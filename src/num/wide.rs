@@ -93,6 +93,9 @@ pub trait Lanes:
     fn select(m: Self::Mask, a: Self, b: Self) -> Self;
     /// Per lane `a && b`.
     fn and(a: Self::Mask, b: Self::Mask) -> Self::Mask;
+    /// Whether every lane is set (lets a pass skip work whose selects would all pick one
+    /// side: the same bits, fewer operations).
+    fn all(m: Self::Mask) -> bool;
     fn load_mask(m: &WideMask) -> Self::Mask;
 
     #[inline(always)]
@@ -185,6 +188,10 @@ impl<S: Scalar> Lanes for Wide<S> {
     #[inline(always)]
     fn and(a: Mask, b: Mask) -> Mask {
         core::array::from_fn(|l| a[l] && b[l])
+    }
+    #[inline(always)]
+    fn all(m: Mask) -> bool {
+        m.iter().all(|&b| b)
     }
     #[inline(always)]
     fn load_mask(m: &WideMask) -> Mask {

@@ -215,6 +215,10 @@ impl Lanes for FxAvx2 {
         MaskI(unsafe { _mm256_and_si256(a.0, b.0) })
     }
     #[inline(always)]
+    fn all(m: MaskI) -> bool {
+        unsafe { _mm256_movemask_pd(_mm256_castsi256_pd(m.0)) == 0b1111 }
+    }
+    #[inline(always)]
     fn load_mask(m: &WideMask) -> MaskI {
         MaskI(ld(m.0.as_ptr()))
     }
@@ -369,6 +373,10 @@ impl Lanes for F64Avx2 {
     #[inline(always)]
     fn and(a: MaskD, b: MaskD) -> MaskD {
         MaskD(unsafe { _mm256_and_pd(a.0, b.0) })
+    }
+    #[inline(always)]
+    fn all(m: MaskD) -> bool {
+        unsafe { _mm256_movemask_pd(m.0) == 0b1111 }
     }
     #[inline(always)]
     fn load_mask(m: &WideMask) -> MaskD {

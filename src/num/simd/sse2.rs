@@ -289,6 +289,10 @@ impl Lanes for FxSse2 {
         MaskI(pair!(|i| unsafe { _mm_and_si128(a.0[i], b.0[i]) }))
     }
     #[inline(always)]
+    fn all(m: MaskI) -> bool {
+        unsafe { _mm_movemask_pd(_mm_castsi128_pd(_mm_and_si128(m.0[0], m.0[1]))) == 0b11 }
+    }
+    #[inline(always)]
     fn load_mask(m: &WideMask) -> MaskI {
         MaskI(FxSse2::from_ptr(m.0.as_ptr()).0)
     }
@@ -460,6 +464,10 @@ impl Lanes for F64Sse2 {
     #[inline(always)]
     fn and(a: MaskD, b: MaskD) -> MaskD {
         MaskD(pair!(|i| unsafe { _mm_and_pd(a.0[i], b.0[i]) }))
+    }
+    #[inline(always)]
+    fn all(m: MaskD) -> bool {
+        unsafe { _mm_movemask_pd(_mm_and_pd(m.0[0], m.0[1])) == 0b11 }
     }
     #[inline(always)]
     fn load_mask(m: &WideMask) -> MaskD {

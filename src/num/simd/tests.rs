@@ -125,6 +125,8 @@ fn ops_match_scalar<R: Lanes>(
         let ges = mask_of(va.ge(vb));
         let sel = R::select(va.gt(vb), va, vb);
         let both = mask_of(R::and(va.gt(vb), vb.ge(va)));
+        assert_eq!(R::all(va.gt(vb)), gts.iter().all(|&g| g));
+        assert_eq!(R::all(va.ge(vb)), ges.iter().all(|&g| g));
         for l in 0..LANES {
             let (x, y) = (a[l], b[l]);
             assert!(same(lane(sums, l), x + y), "{x:?} + {y:?}");
@@ -176,6 +178,8 @@ fn moves_match<R: Lanes>(xs: &[R::S]) {
         assert!((0..4).all(|c| same(w.0[c], rows[0][c])));
         assert!(R::splat(m[5]).lanes().iter().all(|&v| same(v, m[5])));
     }
+    assert!(R::all(R::splat(R::S::ONE).gt(R::zero())));
+    assert!(!R::all(R::zero().gt(R::zero())));
     let mut mask = WideMask::default();
     mask.set(1, true);
     mask.set(3, true);
