@@ -3,7 +3,8 @@
 //! world step of a settled 500-particle pile (N = 3, 6, 14, 20 and disks, in `Fx` and f64,
 //! with each solver: `fixed`/`f64` the paper's Box2D 2.x, `*_soft` the soft step; sleeping
 //! off), one complete tap of 500 pentagons at Γ = 2 and Γ = 10 with each solver (from the pile
-//! asleep, as a run taps it), and the
+//! asleep, as a run taps it) — the `fixed` ones also with the vector paths forced off
+//! (`*_off`: the lane-by-lane passes, the same bits; ratio within one run) — and the
 //! cost of storing one microstate of that pile (`rundir::states`: compress, append, sync —
 //! what `[output] states = { every = 1 }` adds to each tap).
 //!
@@ -12,6 +13,7 @@
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use polytap::collide::{self, HalfPlane, Pose};
 use polytap::config::WorldConfig;
+use polytap::num::simd::{self, Path};
 use polytap::num::{Fx, Rot, Scalar, Vec2};
 use polytap::rng::Pcg32;
 use polytap::scenes::{loose_column, paper_shape, settle};
@@ -230,6 +232,11 @@ fn world_step(c: &mut Criterion) {
             g.bench_function(BenchmarkId::new(format!("fixed{solver}"), name), |b| {
                 b.iter(|| w.step().unwrap())
             });
+            // The same step with the vector paths forced off (the lane-by-lane passes).
+            let mut w = settled::<Fx>(k, soft);
+            g.bench_function(BenchmarkId::new(format!("fixed{solver}_off"), name), |b| {
+                b.iter(|| simd::with_path(Path::Scalar, || w.step().unwrap()))
+            });
             let mut w = settled::<f64>(k, soft);
             g.bench_function(BenchmarkId::new(format!("f64{solver}"), name), |b| {
                 b.iter(|| w.step().unwrap())
@@ -245,25 +252,34 @@ fn one_tap(c: &mut Criterion) {
     for (soft, solver) in [(false, ""), (true, "_soft")] {
         let w0 = asleep::<Fx>(ShapeKind::Polygon(5), soft);
         for gamma in [2, 10] {
-            g.bench_function(
-                BenchmarkId::new(format!("fixed{solver}"), format!("gamma{gamma}")),
-                |b| {
-                    b.iter_batched(
-                        || w0.clone(),
-                        |mut w| {
-                            let out = polytap::protocol::tap::tap(
-                                &mut w,
-                                Fx::from_int(gamma),
-                                20_000,
-                                None,
-                            )
-                            .unwrap();
-                            black_box(out)
-                        },
-                        criterion::BatchSize::LargeInput,
-                    )
-                },
-            );
+            // With the process's vector path, and with the vector paths forced off.
+            for (path, off) in [(None, ""), (Some(Path::Scalar), "_off")] {
+                g.bench_function(
+                    BenchmarkId::new(format!("fixed{solver}{off}"), format!("gamma{gamma}")),
+                    |b| {
+                        b.iter_batched(
+                            || w0.clone(),
+                            |mut w| {
+                                let tap = |w: &mut World<Fx>| {
+                                    polytap::protocol::tap::tap(
+                                        w,
+                                        Fx::from_int(gamma),
+                                        20_000,
+                                        None,
+                                    )
+                                    .unwrap()
+                                };
+                                let out = match path {
+                                    Some(p) => simd::with_path(p, || tap(&mut w)).0,
+                                    None => tap(&mut w),
+                                };
+                                black_box(out)
+                            },
+                            criterion::BatchSize::LargeInput,
+                        )
+                    },
+                );
+            }
         }
     }
     g.finish();
