@@ -5,7 +5,10 @@
 //!
 //! Build independence: CI runs this suite in the `checked` profile (optimised, debug
 //! assertions on) and again in `release` with `RUSTFLAGS="-C target-cpu=native"`; both must
-//! match the same files (see `tests/build_independence.rs` for the debug build).
+//! match the same files (see `tests/build_independence.rs` for the debug build). Each replay
+//! runs its batched passes on the process's vector path (the best this processor runs, or
+//! `POLYTAP_SIMD`) and checks that it did; `tests/vector_paths.rs`, run beside this suite in
+//! both CI builds, replays every golden on the other paths.
 //!
 //! Blessing is explicit: `POLYTAP_BLESS=1 cargo test --profile checked --test golden_taps`
 //! (or `polytap golden --bless`) rewrites the `.hashes` files and prints which φ values moved;
@@ -14,6 +17,7 @@
 //! and `pentagons_soft_f64` step with the soft-step solver (`src/soft.rs`).
 
 use polytap::golden::{self, GoldenFile, GoldenOutcome};
+use polytap::num::simd;
 use polytap::scene::Scene;
 use std::path::{Path, PathBuf};
 
@@ -30,12 +34,21 @@ fn work(name: &str) -> PathBuf {
 fn check(name: &str) {
     let bless = std::env::var("POLYTAP_BLESS").is_ok_and(|v| v == "1");
     let scene = golden_dir().join(format!("{name}.toml"));
+    // The process's path, which tests/vector_paths.rs leaves to this suite.
+    let path = simd::active();
+    let before = simd::dispatched(path);
     match golden::check_one(name, &scene, &work(name), bless).unwrap_or_else(|e| panic!("{e}")) {
-        GoldenOutcome::Checked(c) => assert!(c.matches(), "{c}"),
+        GoldenOutcome::Checked(c) => assert!(c.matches(), "{} path: {c}", path.name()),
         GoldenOutcome::Blessed { name, moved, .. } => {
             println!("{}", golden::moved_table(&name, &moved))
         }
     }
+    let ran = simd::dispatched(path) - before;
+    assert!(
+        ran > 1000,
+        "{name}: only {ran} passes ran on the process's {} path",
+        path.name()
+    );
 }
 
 const GOLDENS: [&str; 9] = [

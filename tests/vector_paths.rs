@@ -3,6 +3,9 @@
 //! every vector path this processor runs — the scalar lane-by-lane path (vector paths forced
 //! off), SSE2 and AVX2 — and each replay is shown to have run its batched passes on the path
 //! it forced (`simd::dispatched`), so a dispatcher that ignored the switch would fail here.
+//! The process's own path (the best the processor runs, unless `POLYTAP_SIMD` says otherwise)
+//! is replayed by `tests/golden_taps.rs`, which checks that its passes ran on it; CI runs the
+//! two suites together, so this one replays the others only (a third of its cost saved).
 //!
 //! CI runs this in the `checked` profile, where every vector operation also recomputes its
 //! lanes with the scalar operation and asserts the bits (`num/simd/mod.rs`), and again in
@@ -48,7 +51,15 @@ fn replay_on(name: &str, path: Path) {
 }
 
 fn every_path(name: &str) {
+    let own = simd::active();
     for path in Path::ALL {
+        if path == own {
+            eprintln!(
+                "{name}: the process's {} path is replayed by tests/golden_taps.rs",
+                path.name()
+            );
+            continue;
+        }
         replay_on(name, path);
     }
 }
