@@ -154,16 +154,36 @@ struct TradeoffArgs {
     /// The Γ values, comma-separated, in the order tapped (default: 8,4,2).
     #[arg(long)]
     gammas: Option<String>,
+    /// Steady-state part: piles per cell (default: 12; --quick 4).
+    #[arg(long)]
+    steady_piles: Option<usize>,
+    /// Steady-state part: taps at each Γ per pile (default: 30; --quick 10).
+    #[arg(long)]
+    steady_taps: Option<usize>,
+    /// Steady-state part: the first taps at each Γ left out (default: 10; --quick 4).
+    #[arg(long)]
+    steady_discard: Option<usize>,
+    /// Steady-state part: the Γ values in the order tapped (default: 12,8,4,2; --quick 8,4).
+    #[arg(long)]
+    steady_gammas: Option<String>,
+    /// No steady-state part: the first-tap protocol only.
+    #[arg(long)]
+    no_steady: bool,
     /// Worker threads (default: the number of cores). Results do not depend on it.
     #[arg(long)]
     jobs: Option<usize>,
-    /// Where to keep the units and write tradeoff.{csv,md,json} and pareto.{svg,png}; an
-    /// interrupted trade-off resumes from it.
+    /// Where to keep the units and write units.json (every pile's values),
+    /// tradeoff.{csv,md,json} and pareto.{svg,png}; an interrupted trade-off resumes from it.
     #[arg(long, default_value = "runs/tradeoff")]
     out: PathBuf,
-    /// Redraw the tables and the plot from DIR/tradeoff.json instead of measuring.
+    /// Recompute the tables and the plot from DIR/units.json (or, for an older trade-off
+    /// without one, redraw them from DIR/tradeoff.json) instead of measuring.
     #[arg(long)]
     replot: bool,
+    /// Also write the tables into FILE, between its lines `<!-- generated tables begin -->`
+    /// and `<!-- generated tables end -->` (e.g. docs/tradeoff.md).
+    #[arg(long, value_name = "FILE")]
+    doc: Option<PathBuf>,
     /// No progress output.
     #[arg(long)]
     quiet: bool,
@@ -507,12 +527,20 @@ fn parse_list<T: std::str::FromStr>(flag: &str, s: &str, allowed: &str) -> Resul
     }
 }
 
+/// `polytap tradeoff` (long: each option applied and checked in turn).
+#[allow(clippy::too_many_lines)]
 fn tradeoff_command(a: TradeoffArgs) -> i32 {
-    use crate::tradeoff::{Design, Progress, replot, run};
+    use crate::tradeoff::{Design, Progress, replot, run, table, write_doc};
+    let doc = |dir: &std::path::Path| -> Result<(), RunError> {
+        match &a.doc {
+            Some(f) => write_doc(dir, f),
+            None => Ok(()),
+        }
+    };
     if a.replot {
-        return match replot(&a.out) {
+        return match replot(&a.out).and_then(|n| doc(&a.out).map(|()| n)) {
             Ok(n) => {
-                say!("redrew {n} cells in {}", a.out.display());
+                say!("recomputed {n} cells in {}", a.out.display());
                 EXIT_OK
             }
             Err(RunError::Input(m)) => fail(EXIT_USAGE, m),
@@ -524,6 +552,9 @@ fn tradeoff_command(a: TradeoffArgs) -> i32 {
     } else {
         Design::standard()
     };
+    if a.no_steady {
+        d.steady = None;
+    }
     if let Some(s) = &a.shape {
         match ShapeSpec::parse_cli(s) {
             Ok(s) => d.shape = s,
@@ -532,6 +563,39 @@ fn tradeoff_command(a: TradeoffArgs) -> i32 {
     }
     if let Some(n) = a.particles {
         d.particles = n;
+    }
+    if let Some(st) = d.steady.as_deref_mut() {
+        // The steady-state part taps the same piles.
+        st.shape = d.shape;
+        st.particles = d.particles;
+        if let Some(k) = a.steady_piles {
+            st.piles = k;
+        }
+        if let Some(m) = a.steady_taps {
+            st.taps = m;
+        }
+        if let Some(x) = a.steady_discard {
+            st.discard = x;
+        }
+        if let Some(g) = &a.steady_gammas {
+            match parse_list::<f64>(
+                "--steady-gammas",
+                g,
+                "comma-separated Γ values, e.g. 12,8,4,2",
+            ) {
+                Ok(g) => st.gammas = g,
+                Err(e) => return fail(EXIT_USAGE, e),
+            }
+        }
+    } else if a.steady_piles.is_some()
+        || a.steady_taps.is_some()
+        || a.steady_discard.is_some()
+        || a.steady_gammas.is_some()
+    {
+        return fail(
+            EXIT_USAGE,
+            "tradeoff: --steady-* options with --no-steady (allowed: one or the other)",
+        );
     }
     if let Some(k) = a.piles {
         d.piles = k;
@@ -570,8 +634,15 @@ fn tradeoff_command(a: TradeoffArgs) -> i32 {
             EXIT_INTERRUPTED
         }
         Ok(Some(t)) => {
+            if let Err(e) = doc(&a.out) {
+                return match e {
+                    RunError::Input(m) => fail(EXIT_USAGE, m),
+                    RunError::Failed(m) => fail(EXIT_FAILED, m),
+                };
+            }
+            say!("{}", table::steady_column(&t));
             say!(
-                "{} cells; table in {}",
+                "{} cells; tables in {}",
                 t.cells.len(),
                 a.out.join("tradeoff.md").display()
             );

@@ -18,7 +18,8 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 /// Three cells (the paper's setting, the soft step, the reference) on 3 piles of 30
-/// pentagons, 2 taps at each of Γ = 4, 2.
+/// pentagons, 2 taps at each of Γ = 4, 2; a steady-state part of two of them (the soft step
+/// and the reference) on 2 piles × 4 taps at Γ = 4, the first 2 discarded.
 fn tiny() -> Design {
     Design {
         shape: ShapeSpec::Sides(5),
@@ -33,6 +34,17 @@ fn tiny() -> Design {
             Cell::soft("fixed", 1.0, 4),
             Cell::box2d("f64", 0.5, 50, 50),
         ],
+        steady: Some(Box::new(Design {
+            shape: ShapeSpec::Sides(5),
+            particles: 30,
+            piles: 2,
+            seed: 11,
+            gammas: vec![4.0],
+            taps: 4,
+            discard: 2,
+            cells: vec![Cell::soft("fixed", 1.0, 4), Cell::box2d("f64", 0.5, 50, 50)],
+            steady: None,
+        })),
     }
 }
 
@@ -42,8 +54,9 @@ const QUIET: Progress = Progress {
     stop: None,
 };
 
-/// Everything but the CPU times.
+/// Everything but the CPU times, of both parts.
 fn physics(t: &Tradeoff) -> Vec<String> {
+    let steady = t.steady.as_deref().map(physics).unwrap_or_default();
     t.cells
         .iter()
         .map(|c| {
@@ -59,6 +72,8 @@ fn physics(t: &Tradeoff) -> Vec<String> {
                 c.within_paper
             )
         })
+        .chain(steady)
+        .chain(t.steady_minus_first.iter().map(|c| format!("{c:?}")))
         .collect()
 }
 
@@ -78,11 +93,28 @@ fn one_and_two_workers_and_a_resumed_run_give_the_same_results() {
         assert!(c.gammas.iter().all(|g| g.phi.n == 3 && g.phi.mean > 0.3));
         assert!(c.probes.is_some());
     }
-    // Interrupt: remove two piles' results and one cell's probes, and run again.
+    // The steady-state part: its cells, 2 piles each, 2 measured taps of 4 at Γ = 4; its
+    // reference is the first part's; steady − first taps for each of its cells at Γ = 4.
+    let st = ta.steady.as_deref().unwrap();
+    assert_eq!(st.cells.len(), 2);
+    assert_eq!(st.reference().unwrap().label, r.label);
+    for c in &st.cells {
+        assert_eq!((c.piles, c.taps), (2, 8), "{}", c.label);
+        assert!(c.gammas.iter().all(|g| g.phi.n == 2 && g.phi.mean > 0.3));
+    }
+    assert_eq!(ta.steady_minus_first.len(), 2);
+    assert!(
+        ta.steady_minus_first
+            .iter()
+            .all(|c| c.gammas.len() == 1 && c.gammas[0].0 == 4.0 && c.gammas[0].1.n == 2)
+    );
+    // Interrupt: remove two piles' results, a steady-state pile and one cell's probes, and
+    // run again.
     let units = a.join("units");
     std::fs::remove_file(units.join("fixed-2x-dt1-20-20").join("pile-1.json")).unwrap();
     std::fs::remove_file(units.join("f64-2x-dt0.5-50-50").join("pile-2.json")).unwrap();
     std::fs::remove_file(units.join("fixed-soft-dt1-s4").join("probes.json")).unwrap();
+    std::fs::remove_file(a.join("steady/fixed-soft-dt1-s4/pile-1.json")).unwrap();
     let tc = run(&d, &a, 2, &QUIET).unwrap().unwrap();
     assert_eq!(physics(&ta), physics(&tc));
     // A finished trade-off rerun computes nothing: no unit file is rewritten.
@@ -100,6 +132,7 @@ fn a_directory_of_another_design_is_refused_and_left_untouched() {
     let mut one = d.clone();
     one.cells.truncate(1);
     one.piles = 2;
+    one.steady = None;
     run(&one, &dir, 2, &QUIET).unwrap();
     let before = std::fs::read(dir.join("design.json")).unwrap();
     let table = std::fs::read(dir.join("tradeoff.json")).unwrap();
@@ -124,6 +157,13 @@ fn bad_options_exit_2_with_a_line_naming_the_problem() {
         (vec!["--shape", "2"], "shape"),
         (vec!["--shape", "seven"], "--shape"),
         (vec!["--piles", "100000"], "piles = 100000"),
+        (
+            vec!["--steady-taps", "3", "--steady-discard", "3"],
+            "steady state: taps = 3 with discard = 3",
+        ),
+        (vec!["--steady-gammas", "8,x"], "--steady-gammas"),
+        (vec!["--steady-piles", "1"], "steady state: piles = 1"),
+        (vec!["--no-steady", "--steady-taps", "5"], "--no-steady"),
     ] {
         let o = Command::new(env!("CARGO_BIN_EXE_polytap"))
             .arg("tradeoff")
@@ -140,23 +180,79 @@ fn bad_options_exit_2_with_a_line_naming_the_problem() {
     }
 }
 
-/// The committed trade-off (`docs/tradeoff/`) is one run of the standard design: its tables
-/// are what `table::markdown` makes of its tradeoff.json, and `docs/tradeoff.md` shows them.
+/// The per-pile data are the whole record: `--replot` recomputes tradeoff.json, .csv and .md
+/// from units.json byte for byte, and `--doc` writes the tables into a page between its
+/// markers, leaving the rest of it as it was.
+#[test]
+fn the_tables_are_recomputed_from_the_per_pile_data_byte_for_byte() {
+    let d = tiny();
+    let dir = scratch("replot");
+    run(&d, &dir, 2, &QUIET).unwrap().unwrap();
+    let read = |f: &str| std::fs::read(dir.join(f)).unwrap();
+    let before: Vec<Vec<u8>> = ["tradeoff.json", "tradeoff.csv", "tradeoff.md"]
+        .iter()
+        .map(|f| read(f))
+        .collect();
+    // The unit files are not needed: units.json holds every pile's values.
+    std::fs::remove_dir_all(dir.join("units")).unwrap();
+    std::fs::remove_dir_all(dir.join("steady")).unwrap();
+    for f in ["tradeoff.json", "tradeoff.csv", "tradeoff.md"] {
+        std::fs::remove_file(dir.join(f)).unwrap();
+    }
+    let page = dir.join("page.md");
+    std::fs::write(
+        &page,
+        "# Title\n\nprose\n\n<!-- generated tables begin -->\nold\n<!-- generated tables end -->\n\nmore prose\n",
+    )
+    .unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_polytap"))
+        .args(["tradeoff", "--replot", "--out"])
+        .arg(&dir)
+        .arg("--doc")
+        .arg(&page)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for (f, b) in ["tradeoff.json", "tradeoff.csv", "tradeoff.md"]
+        .iter()
+        .zip(&before)
+    {
+        assert!(read(f) == *b, "{f} differs after --replot");
+    }
+    let text = std::fs::read_to_string(&page).unwrap();
+    let md = String::from_utf8(before[2].clone()).unwrap();
+    assert!(text.starts_with("# Title\n\nprose\n\n<!-- generated tables begin -->\n\n"));
+    assert!(text.ends_with("<!-- generated tables end -->\n\nmore prose\n"));
+    assert_eq!(
+        polytap::tradeoff::table::generated_part(&text),
+        Some(md.trim())
+    );
+    assert!(!text.contains("old"));
+}
+
+/// The committed trade-off (`docs/tradeoff/`) is one run of the standard design's first-tap
+/// part: its tables are what `table::markdown` makes of its tradeoff.json, and
+/// `docs/tradeoff.md` shows them between its markers.
 #[test]
 fn the_committed_tables_are_the_committed_run() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let dir = root.join("docs/tradeoff");
     let t: Tradeoff =
         serde_json::from_str(&std::fs::read_to_string(dir.join("tradeoff.json")).unwrap()).unwrap();
-    assert_eq!(t.design, Design::standard());
+    let first_taps = Design {
+        steady: None,
+        ..Design::standard()
+    };
+    assert_eq!(t.design, first_taps);
     let md = polytap::tradeoff::table::markdown(&t);
     assert_eq!(
         md,
         std::fs::read_to_string(dir.join("tradeoff.md")).unwrap()
     );
     let doc = std::fs::read_to_string(root.join("docs/tradeoff.md")).unwrap();
-    assert!(
-        doc.contains(&md),
-        "docs/tradeoff.md does not show docs/tradeoff/tradeoff.md"
+    assert_eq!(
+        polytap::tradeoff::table::generated_part(&doc),
+        Some(md.trim()),
+        "docs/tradeoff.md does not show docs/tradeoff/tradeoff.md between its markers"
     );
 }

@@ -178,6 +178,11 @@ pub struct Design {
     /// The first taps at each Γ, left out of the statistics (the transient from the last Γ).
     pub discard: usize,
     pub cells: Vec<Cell>,
+    /// The steady-state part: some of the cells again, on a protocol long enough to reach the
+    /// steady state at each Γ (many taps per Γ, the transient discarded), from the same
+    /// placement seeds; its own K, Γ values, taps and discard. `None`: first taps only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub steady: Option<Box<Design>>,
 }
 
 impl Design {
@@ -209,6 +214,35 @@ impl Design {
             taps: 4,
             discard: 1,
             cells,
+            steady: Some(Box::new(Design::standard_steady())),
+        }
+    }
+
+    /// The standard design's steady-state part: the two surveys' settings (Box2D 2.x 20/20 and
+    /// the soft step with 4 sub-steps, both at δt × 1, in both scalars) and the reference, on
+    /// K = 12 piles (the same placement seeds) × 30 taps at each of Γ = 12, 8, 4, 2, the first
+    /// 10 discarded. Sized from the correlation time: the survey's pentagons (its levels.csv
+    /// τ, backed out of docs/figures/survey*/fig1.csv and fig6.csv) have τ ≤ 1.3 taps at
+    /// Γ ≥ 5 and 0.7–3.6 at Γ = 2–4, and φ settles into a new level within about 10 taps
+    /// (peers/FIDELITY.md, "How many taps"); 10 discarded taps are ≥ 2.8 τ, and 20 kept ones
+    /// ≥ 5.5 τ. About 1.5 core-hours (docs/tradeoff.md).
+    pub fn standard_steady() -> Design {
+        Design {
+            shape: ShapeSpec::Sides(5),
+            particles: 500,
+            piles: 12,
+            seed: 1,
+            gammas: vec![12.0, 8.0, 4.0, 2.0],
+            taps: 30,
+            discard: 10,
+            cells: vec![
+                Cell::box2d("fixed", 1.0, 20, 20),
+                Cell::box2d("f64", 1.0, 20, 20),
+                Cell::soft("fixed", 1.0, 4),
+                Cell::soft("f64", 1.0, 4),
+                Cell::box2d("f64", 0.5, 50, 50),
+            ],
+            steady: None,
         }
     }
 
@@ -230,6 +264,23 @@ impl Design {
                 Cell::soft("f64", 1.0, 4),
                 Cell::box2d("f64", 0.5, 50, 50),
             ],
+            // The steady-state column in small: 4 piles × 10 taps at Γ = 8, 4, the first 4
+            // discarded (a demonstration of the column, too short to decide anything).
+            steady: Some(Box::new(Design {
+                shape: ShapeSpec::Sides(5),
+                particles: 500,
+                piles: 4,
+                seed: 1,
+                gammas: vec![8.0, 4.0],
+                taps: 10,
+                discard: 4,
+                cells: vec![
+                    Cell::box2d("fixed", 1.0, 20, 20),
+                    Cell::soft("fixed", 1.0, 4),
+                    Cell::box2d("f64", 0.5, 50, 50),
+                ],
+                steady: None,
+            })),
         }
     }
 
@@ -293,7 +344,38 @@ impl Design {
             self.scene(c, 0)
                 .map_err(|e| format!("cell {}: {e}", c.label()))?;
         }
+        if let Some(st) = &self.steady {
+            self.validate_steady(st)?;
+        }
         Ok(())
+    }
+
+    /// The steady-state part: the same piles (shape, particles, seeds), a subset of the cells
+    /// that holds the reference (errors are against the same cell), its own protocol valid.
+    fn validate_steady(&self, st: &Design) -> Result<(), String> {
+        if st.steady.is_some() {
+            return Err("steady state: a steady-state part cannot have its own".into());
+        }
+        if st.shape != self.shape || st.particles != self.particles || st.seed != self.seed {
+            return Err(
+                "steady state: the piles must be the first-tap part's (shape, particles, seed)"
+                    .into(),
+            );
+        }
+        if let Some(c) = st.cells.iter().find(|c| !self.cells.contains(c)) {
+            return Err(format!(
+                "steady state: cell {} is not in the design's cells",
+                c.label()
+            ));
+        }
+        let reference = &self.cells[self.reference()];
+        if st.cells.get(st.reference()) != Some(reference) {
+            return Err(format!(
+                "steady state: the cells must include the reference, {}",
+                reference.label()
+            ));
+        }
+        st.validate().map_err(|e| format!("steady state: {e}"))
     }
 
     /// The scene of `cell`'s pile `k`: the `paper` preset with this design's pile, Γ values and
@@ -347,6 +429,10 @@ pub struct UnitResult {
     /// Per Γ (design order): φ of each measured tap that settled.
     pub phi: Vec<Vec<f64>>,
     pub phi_area: Vec<Vec<f64>>,
+    /// Per Γ: every tap in order, the discarded and any capped ones included (the transient
+    /// into each Γ and the correlation time can be read from it).
+    #[serde(default)]
+    pub per_tap: Vec<GammaTaps>,
     pub taps: usize,
     pub steps: u64,
     /// Thread CPU time of the taps' stepping.
@@ -361,6 +447,18 @@ pub struct UnitResult {
     /// Why this pile ended early (a step error, or a deposit that never came to rest), if it
     /// did.
     pub failed: Option<String>,
+}
+
+/// One pile's taps at one Γ, in order: φ, steps, CPU ms and the mean and largest overlap (in
+/// r) after each tap, and whether it came to rest before the step cap.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct GammaTaps {
+    pub phi: Vec<f64>,
+    pub steps: Vec<u64>,
+    pub ms: Vec<f64>,
+    pub overlap_mean: Vec<f64>,
+    pub overlap_max: Vec<f64>,
+    pub settled: Vec<bool>,
 }
 
 fn run_unit<S: Scalar>(design: &Design, cell: &Cell, pile: usize) -> Result<UnitResult, String> {
@@ -383,6 +481,7 @@ fn run_unit<S: Scalar>(design: &Design, cell: &Cell, pile: usize) -> Result<Unit
         settle_steps: 0,
         phi: vec![Vec::new(); design.gammas.len()],
         phi_area: vec![Vec::new(); design.gammas.len()],
+        per_tap: vec![GammaTaps::default(); design.gammas.len()],
         taps: 0,
         steps: 0,
         tap_ms: 0.0,
@@ -412,7 +511,8 @@ fn run_unit<S: Scalar>(design: &Design, cell: &Cell, pile: usize) -> Result<Unit
     loop {
         let t = thread_cpu_ms();
         let out = session.tap(None);
-        u.tap_ms += thread_cpu_ms() - t;
+        let ms = thread_cpu_ms() - t;
+        u.tap_ms += ms;
         let rec = match out {
             Ok(TapEnd::Tap(r)) => r,
             Ok(TapEnd::Finished | TapEnd::Interrupted { .. }) => break,
@@ -430,6 +530,13 @@ fn run_unit<S: Scalar>(design: &Design, cell: &Cell, pile: usize) -> Result<Unit
         u.overlap_sum += pen.mean * pen.points as f64;
         u.overlap_points += pen.points;
         u.overlap_max = u.overlap_max.max(pen.max);
+        let g = &mut u.per_tap[rec.level];
+        g.phi.push(rec.packing.phi);
+        g.steps.push(rec.steps);
+        g.ms.push(ms);
+        g.overlap_mean.push(pen.mean);
+        g.overlap_max.push(pen.max);
+        g.settled.push(rec.settled);
         if rec.averaged && rec.settled {
             u.phi[rec.level].push(rec.packing.phi);
             u.phi_area[rec.level].push(rec.packing.phi_area);
@@ -476,6 +583,11 @@ fn run_probes(design: &Design, cell: &Cell) -> Result<ProbeResult, String> {
     })
 }
 
+/// Serde's value for a missing float (a trade-off of an older version): unknown.
+fn nan() -> f64 {
+    f64::NAN
+}
+
 /// One Γ of a cell.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GammaResult {
@@ -490,6 +602,15 @@ pub struct GammaResult {
     /// |φ − φ_ref| − |φ_paper − φ_ref|, paired by pile (`stats::paired_excess`): positive
     /// when this cell is further from the reference than the paper setting.
     pub excess_over_paper: Interval,
+    /// Drift within the measured taps: per pile, the mean φ of the second half of its measured
+    /// taps minus that of the first half, interval over piles. Contains 0 when the measured
+    /// window has reached its steady state (at this resolution).
+    #[serde(default = "Interval::undetermined")]
+    pub drift: Interval,
+    /// The mean over piles of the integrated autocorrelation time of the measured taps
+    /// (`measure::autocorrelation_time`, in taps; uncertain with few taps).
+    #[serde(default = "nan", with = "stats::nan_null")]
+    pub tau: f64,
 }
 
 /// One cell, aggregated over its piles.
@@ -538,8 +659,11 @@ pub struct Contrast {
     pub what: String,
     pub a: String,
     pub b: String,
-    /// Per Γ: (Γ, φ_a − φ_b).
+    /// Per Γ: (Γ, φ_a − φ_b), paired by pile.
     pub gammas: Vec<(f64, Interval)>,
+    /// Per Γ: the same difference unpaired (Welch), to show what the pairing buys.
+    #[serde(default)]
+    pub unpaired: Vec<(f64, Interval)>,
 }
 
 /// The contrasts computed when both cells are in the design: (what, a, b).
@@ -594,6 +718,13 @@ pub struct Tradeoff {
     pub design: Design,
     pub cells: Vec<CellResult>,
     pub contrasts: Vec<Contrast>,
+    /// The steady-state part (`design.steady`), aggregated the same way on its own design.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub steady: Option<Box<Tradeoff>>,
+    /// Per steady-state cell, at each Γ both parts measure: steady-state φ minus first-tap φ,
+    /// paired by pile (pile k of both parts starts from the same seed).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub steady_minus_first: Vec<Contrast>,
 }
 
 impl Tradeoff {
@@ -613,8 +744,78 @@ impl Tradeoff {
     }
 }
 
-/// Aggregate units (any order; missing units are simply absent) into cell results.
-pub fn aggregate(
+/// units.json: everything the tables are computed from — per cell and pile, the φ of every
+/// tap at each Γ, steps, CPU time, overlaps and the energy drift (`UnitResult`), and each
+/// cell's closed-form probes — with the design and the engine that computed them. `--replot`
+/// recomputes every table from it (`aggregate`), so every interval can be recomputed from
+/// committed data.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PileData {
+    pub engine: String,
+    pub design: Design,
+    /// The first-tap part's units, in design order of cells, then by pile.
+    pub units: Vec<UnitResult>,
+    /// Per cell (design order), its probes if measured.
+    pub probes: Vec<Option<ProbeResult>>,
+    /// The steady-state part's units (`design.steady`), in its order of cells, then by pile.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub steady_units: Vec<UnitResult>,
+}
+
+/// Aggregate both parts of the per-pile data (any order; missing units are simply absent).
+pub fn aggregate(data: &PileData) -> Tradeoff {
+    let design = &data.design;
+    let mut t = aggregate_part(design, &data.units, &data.probes);
+    if let Some(st) = &design.steady {
+        let s = aggregate_part(st, &data.steady_units, &[]);
+        // Steady-state minus first-tap φ, per cell, at the Γ values both parts have.
+        t.steady_minus_first = st
+            .cells
+            .iter()
+            .map(|cell| {
+                let (uf, us) = (
+                    units_of(&data.units, cell),
+                    units_of(&data.steady_units, cell),
+                );
+                let both: Vec<(f64, usize, usize)> = st
+                    .gammas
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(si, &g)| {
+                        let fi = design.gammas.iter().position(|&x| x == g)?;
+                        Some((g, si, fi))
+                    })
+                    .collect();
+                let diff = |paired: bool| -> Vec<(f64, Interval)> {
+                    both.iter()
+                        .map(|&(g, si, fi)| {
+                            let (a, b) =
+                                (by_pile(st, &us, si, false), by_pile(design, &uf, fi, false));
+                            let d = if paired {
+                                stats::paired_difference(&a, &b)
+                            } else {
+                                stats::unpaired_difference(&a, &b)
+                            };
+                            (g, d)
+                        })
+                        .collect()
+                };
+                Contrast {
+                    what: format!("{}: steady state − first taps", cell.label()),
+                    a: cell.label(),
+                    b: cell.label(),
+                    gammas: diff(true),
+                    unpaired: diff(false),
+                }
+            })
+            .collect();
+        t.steady = Some(Box::new(s));
+    }
+    t
+}
+
+/// Aggregate one part's units (any order; missing units are simply absent) into cell results.
+fn aggregate_part(
     design: &Design,
     units: &[UnitResult],
     probes: &[Option<ProbeResult>],
@@ -656,6 +857,18 @@ pub fn aggregate(
                         (g, stats::paired_difference(&pa, &pb))
                     })
                     .collect(),
+                unpaired: design
+                    .gammas
+                    .iter()
+                    .enumerate()
+                    .map(|(gi, &g)| {
+                        let (pa, pb) = (
+                            by_pile(design, &ua, gi, false),
+                            by_pile(design, &ub, gi, false),
+                        );
+                        (g, stats::unpaired_difference(&pa, &pb))
+                    })
+                    .collect(),
             }
         })
         .collect();
@@ -663,6 +876,8 @@ pub fn aggregate(
         design: design.clone(),
         cells,
         contrasts,
+        steady: None,
+        steady_minus_first: Vec::new(),
     }
 }
 
@@ -736,6 +951,15 @@ fn cell_result(
                 error_area: stats::paired_difference(&pa, &qa),
                 delta_phi: stats::pooled_std(&p),
                 excess_over_paper: Interval::default(),
+                drift: stats::half_drift(&p),
+                tau: {
+                    let t: Vec<f64> = p
+                        .iter()
+                        .filter(|x| !x.is_empty())
+                        .map(|x| measure::autocorrelation_time(x))
+                        .collect();
+                    t.iter().sum::<f64>() / t.len().max(1) as f64
+                },
             }
         })
         .collect();
@@ -822,6 +1046,12 @@ fn unit_path(out: &Path, cell: &Cell, pile: usize) -> PathBuf {
         .join(format!("pile-{pile}.json"))
 }
 
+fn steady_unit_path(out: &Path, cell: &Cell, pile: usize) -> PathBuf {
+    out.join("steady")
+        .join(cell.id())
+        .join(format!("pile-{pile}.json"))
+}
+
 fn probe_path(out: &Path, cell: &Cell) -> PathBuf {
     out.join("units").join(cell.id()).join("probes.json")
 }
@@ -854,11 +1084,13 @@ fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<Option<T>, Run
     }
 }
 
-/// One piece of pending work: a cell's probes, or one of its piles.
+/// One piece of pending work: a cell's probes, one of its piles, or one of its piles in the
+/// steady-state part (the cell's index there).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 enum Work {
     Probes(usize),
     Pile(usize, usize),
+    Steady(usize, usize),
 }
 
 /// Run every unit not already in `out` on `jobs` workers, then aggregate and write the
@@ -875,12 +1107,17 @@ pub fn run(
     design.validate().map_err(RunError::Input)?;
     claim_directory(design, out)?;
     let mut pending = pending_work(design, out)?;
-    // Costliest first (the finest δt, then by cell), so no long unit is left for the end;
-    // workers take the next unit from one shared counter. The order changes no result.
-    let dt = |w: &Work| match *w {
-        Work::Probes(c) | Work::Pile(c, _) => design.cells[c].dt_factor,
+    // Costliest first (taps per unit over δt: the steady-state piles, then the finest δt), so
+    // no long unit is left for the end; workers take the next unit from one shared counter.
+    // The order changes no result.
+    let cost = |w: &Work| match *w {
+        Work::Probes(c) => 1.0 / design.cells[c].dt_factor,
+        Work::Pile(c, _) => (design.gammas.len() * design.taps) as f64 / design.cells[c].dt_factor,
+        Work::Steady(c, _) => design.steady.as_ref().map_or(0.0, |st| {
+            (st.gammas.len() * st.taps) as f64 / st.cells[c].dt_factor
+        }),
     };
-    pending.sort_by(|a, b| dt(a).total_cmp(&dt(b)).then(a.cmp(b)));
+    pending.sort_by(|a, b| cost(b).total_cmp(&cost(a)).then(a.cmp(b)));
     let total = pending.len();
     let next = AtomicUsize::new(0);
     let first_error: Mutex<Option<RunError>> = Mutex::new(None);
@@ -924,16 +1161,34 @@ pub fn run(
         return Ok(None);
     }
     // Aggregate from the files, whether computed now or before, so that a resumed trade-off
-    // and an uninterrupted one read the same bits.
-    let mut units: Vec<UnitResult> = Vec::new();
-    let mut probes: Vec<Option<ProbeResult>> = vec![None; design.cells.len()];
+    // and an uninterrupted one read the same bits; units.json keeps them all.
+    let mut data = PileData {
+        engine: engine_id(),
+        design: design.clone(),
+        units: Vec::new(),
+        probes: vec![None; design.cells.len()],
+        steady_units: Vec::new(),
+    };
     for (ci, cell) in design.cells.iter().enumerate() {
-        probes[ci] = read_json::<ProbeResult>(&probe_path(out, cell))?;
+        data.probes[ci] = read_json::<ProbeResult>(&probe_path(out, cell))?;
         for k in 0..design.piles {
-            units.extend(read_json::<UnitResult>(&unit_path(out, cell, k))?);
+            data.units
+                .extend(read_json::<UnitResult>(&unit_path(out, cell, k))?);
         }
     }
-    let t = aggregate(design, &units, &probes);
+    if let Some(st) = &design.steady {
+        for cell in &st.cells {
+            for k in 0..st.piles {
+                data.steady_units
+                    .extend(read_json::<UnitResult>(&steady_unit_path(out, cell, k))?);
+            }
+        }
+    }
+    write_atomic(
+        &out.join("units.json"),
+        &(serde_json::to_string(&data).expect("serialises") + "\n"),
+    )?;
+    let t = aggregate(&data);
     table::write_all(&t, out)?;
     Ok(Some(t))
 }
@@ -959,7 +1214,10 @@ fn claim_directory(design: &Design, out: &Path) -> Result<(), RunError> {
             out.display()
         ))),
         None => {
-            if out.join("tradeoff.json").exists() || out.join("units").exists() {
+            if ["tradeoff.json", "units", "steady", "units.json"]
+                .iter()
+                .any(|f| out.join(f).exists())
+            {
                 return Err(RunError::Input(format!(
                     "{} holds trade-off results without design.json; choose another --out",
                     out.display()
@@ -993,6 +1251,23 @@ fn pending_work(design: &Design, out: &Path) -> Result<Vec<Work>, RunError> {
             }
         }
     }
+    if let Some(st) = &design.steady {
+        for (ci, cell) in st.cells.iter().enumerate() {
+            for k in 0..st.piles {
+                let path = steady_unit_path(out, cell, k);
+                match read_json::<UnitResult>(&path)? {
+                    Some(u) if u.cell == cell.id() && u.pile == k => {}
+                    Some(_) => {
+                        return Err(RunError::Input(format!(
+                            "{} holds another unit's result; remove it to recompute it",
+                            path.display()
+                        )));
+                    }
+                    None => pending.push(Work::Steady(ci, k)),
+                }
+            }
+        }
+    }
     Ok(pending)
 }
 
@@ -1014,20 +1289,34 @@ fn do_work(design: &Design, out: &Path, work: Work) -> Result<String, RunError> 
                 failed(p.failed)
             ))
         }
-        Work::Pile(ci, k) => {
-            let cell = &design.cells[ci];
+        Work::Pile(ci, k) | Work::Steady(ci, k) => {
+            let (part, path, what) = match work {
+                Work::Steady(..) => {
+                    let st = design
+                        .steady
+                        .as_deref()
+                        .expect("steady work has a steady part");
+                    (
+                        st,
+                        steady_unit_path(out, &st.cells[ci], k),
+                        "steady state, ",
+                    )
+                }
+                _ => (design, unit_path(out, &design.cells[ci], k), ""),
+            };
+            let cell = &part.cells[ci];
             let u = if cell.scalar == "f64" {
-                run_unit::<f64>(design, cell, k)
+                run_unit::<f64>(part, cell, k)
             } else {
-                run_unit::<Fx>(design, cell, k)
+                run_unit::<Fx>(part, cell, k)
             }
             .map_err(|m| RunError::Failed(format!("{}: {m}", cell.label())))?;
             write_atomic(
-                &unit_path(out, cell, k),
+                &path,
                 &(serde_json::to_string_pretty(&u).expect("serialises") + "\n"),
             )?;
             Ok(format!(
-                "{}: pile {k}: {} taps, {:.0} ms/tap{}",
+                "{}: {what}pile {k}: {} taps, {:.0} ms/tap{}",
                 cell.label(),
                 u.taps,
                 u.tap_ms / u.taps.max(1) as f64,
@@ -1037,8 +1326,34 @@ fn do_work(design: &Design, out: &Path, work: Work) -> Result<String, RunError> 
     }
 }
 
-/// Redraw tradeoff.md, tradeoff.csv and the Pareto plot from `dir`'s tradeoff.json.
+/// Write `dir`'s tradeoff.md into the doc page `doc`, between its marker lines
+/// (`table::DOC_BEGIN`, `table::DOC_END`); the rest of the page is left as it is.
+pub fn write_doc(dir: &Path, doc: &Path) -> Result<(), RunError> {
+    let read = |p: &Path| {
+        std::fs::read_to_string(p)
+            .map_err(|e| RunError::Input(format!("cannot read {}: {e}", p.display())))
+    };
+    let tables = read(&dir.join("tradeoff.md"))?;
+    let page = read(doc)?;
+    let text = table::splice(&page, &tables)
+        .map_err(|e| RunError::Input(format!("{}: {e}", doc.display())))?;
+    write_atomic(doc, &text)
+}
+
+/// The per-pile data of `dir` (its units.json), if it has one.
+pub fn read_pile_data(dir: &Path) -> Result<Option<PileData>, RunError> {
+    read_json(&dir.join("units.json"))
+}
+
+/// Recompute tradeoff.json, .csv, .md and the Pareto plot from `dir`'s per-pile data
+/// (units.json); a directory without one (a trade-off of an older version) is redrawn from
+/// its tradeoff.json.
 pub fn replot(dir: &Path) -> Result<usize, RunError> {
+    if let Some(data) = read_pile_data(dir)? {
+        let t = aggregate(&data);
+        table::write_all(&t, dir)?;
+        return Ok(t.cells.len());
+    }
     let p = dir.join("tradeoff.json");
     let t: Tradeoff = read_json(&p)?.ok_or_else(|| {
         RunError::Input(format!(

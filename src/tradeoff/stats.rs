@@ -46,6 +46,14 @@ pub struct Interval {
 }
 
 impl Interval {
+    /// No samples: mean and half-width unknown.
+    pub fn undetermined() -> Interval {
+        Interval {
+            mean: f64::NAN,
+            half: f64::NAN,
+            n: 0,
+        }
+    }
     pub fn lo(&self) -> f64 {
         self.mean - self.half
     }
@@ -137,6 +145,51 @@ pub fn paired_difference(a: &[Vec<f64>], b: &[Vec<f64>]) -> Interval {
         .into_iter()
         .zip(pile_means(b))
         .filter_map(|(x, y)| Some(x? - y?))
+        .collect();
+    mean_interval(&d)
+}
+
+/// Mean of `a − b` unpaired: the difference of the ensemble means with Welch's interval
+/// (Satterthwaite's degrees of freedom, rounded down). Shown beside the paired interval to say
+/// what pairing by pile buys: nothing once the piles have forgotten their common start.
+pub fn unpaired_difference(a: &[Vec<f64>], b: &[Vec<f64>]) -> Interval {
+    let ma: Vec<f64> = pile_means(a).into_iter().flatten().collect();
+    let mb: Vec<f64> = pile_means(b).into_iter().flatten().collect();
+    let ((xa, sa), (xb, sb)) = (mean_std(&ma), mean_std(&mb));
+    let (na, nb) = (ma.len(), mb.len());
+    let n = na.min(nb);
+    if na < 2 || nb < 2 {
+        return Interval {
+            mean: xa - xb,
+            half: f64::NAN,
+            n,
+        };
+    }
+    let (va, vb) = (sa * sa / na as f64, sb * sb / nb as f64);
+    let df = if va + vb > 0.0 {
+        (va + vb).powi(2) / (va * va / (na - 1) as f64 + vb * vb / (nb - 1) as f64)
+    } else {
+        (na + nb - 2) as f64
+    };
+    Interval {
+        mean: xa - xb,
+        half: t975((df.floor() as usize).max(1)) * (va + vb).sqrt(),
+        n,
+    }
+}
+
+/// Drift within each pile's values: the mean of the second half minus that of the first half
+/// (the middle value of an odd count left out), as a t-interval over the piles with at least
+/// two values. An interval containing 0 says the window is stationary at this resolution.
+pub fn half_drift(piles: &[Vec<f64>]) -> Interval {
+    let avg = |x: &[f64]| x.iter().sum::<f64>() / x.len() as f64;
+    let d: Vec<f64> = piles
+        .iter()
+        .filter(|p| p.len() >= 2)
+        .map(|p| {
+            let h = p.len() / 2;
+            avg(&p[p.len() - h..]) - avg(&p[..h])
+        })
         .collect();
     mean_interval(&d)
 }

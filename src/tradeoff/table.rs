@@ -50,16 +50,26 @@ fn signed(i: &Interval, scale: f64, digits: usize) -> String {
     )
 }
 
-/// One row per cell × Γ.
+/// One row per cell × Γ, the first-tap part's rows (`protocol` first_taps) then the
+/// steady-state part's (steady_state).
 pub fn csv(t: &Tradeoff) -> String {
     let mut s = String::from(
-        "solver,scalar,dt_factor,velocity_iterations,position_iterations,substeps,gamma,phi,phi_ci95,phi_area,phi_area_ci95,error,error_ci95,error_area,error_area_ci95,delta_phi,delta_phi_ci95,ms_per_tap,ms_per_tap_ci95,ms_per_step,steps_per_tap,taps,capped,piles,overlap_mean,overlap_max,energy_drift,within_paper,reference,paper\n",
+        "solver,scalar,dt_factor,velocity_iterations,position_iterations,substeps,gamma,phi,phi_ci95,phi_area,phi_area_ci95,error,error_ci95,error_area,error_area_ci95,delta_phi,delta_phi_ci95,ms_per_tap,ms_per_tap_ci95,ms_per_step,steps_per_tap,taps,capped,piles,overlap_mean,overlap_max,energy_drift,within_paper,reference,paper,protocol,drift,drift_ci95,tau\n",
     );
+    let parts = std::iter::once((t, "first_taps"))
+        .chain(t.steady.as_deref().map(|st| (st, "steady_state")));
+    for (part, protocol) in parts {
+        csv_rows(&mut s, part, protocol);
+    }
+    s
+}
+
+fn csv_rows(s: &mut String, t: &Tradeoff, protocol: &str) {
     for c in &t.cells {
         for g in &c.gammas {
             let _ = writeln!(
                 s,
-                "{},{},{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.2},{:.2},{:.4},{:.1},{},{},{},{:.6},{:.6},{},{},{},{}",
+                "{},{},{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.2},{:.2},{:.4},{:.1},{},{},{},{:.6},{:.6},{},{},{},{},{protocol},{:.6},{:.6},{:.2}",
                 c.cell.solver,
                 c.cell.scalar,
                 c.cell.dt_factor,
@@ -90,18 +100,31 @@ pub fn csv(t: &Tradeoff) -> String {
                 c.within_paper.map_or(String::new(), |b| b.to_string()),
                 c.is_reference,
                 c.is_paper,
+                g.drift.mean,
+                g.drift.half,
+                g.tau,
             );
         }
     }
-    s
 }
 
-/// "yes", or "no" with the reason: the Γ values where the cell is significantly further from
-/// the reference than the paper setting (excess × 10⁻³), capped taps, failed piles.
+/// "yes" with the bound the data put on the excess (the largest upper end of its 95 %
+/// interval over Γ, × 10⁻³: "yes" says only that the cell is not resolved as worse, the bound
+/// says by how much it may still be), or "no" with the reason: the Γ values where the cell is
+/// significantly further from the reference than the paper setting (excess × 10⁻³), capped
+/// taps, failed piles.
 fn verdict(c: &CellResult) -> String {
     match c.within_paper {
         None => "—".into(),
-        Some(true) => "yes".into(),
+        Some(true) if c.is_paper || c.is_reference => "yes".into(),
+        Some(true) => {
+            let bound = c
+                .gammas
+                .iter()
+                .map(|g| g.excess_over_paper.hi())
+                .fold(f64::NEG_INFINITY, f64::max);
+            format!("yes (excess ≤ {:+.1})", bound * 1e3)
+        }
         Some(false) => {
             let mut why: Vec<String> = c
                 .gammas
@@ -163,7 +186,7 @@ pub fn markdown(t: &Tradeoff) -> String {
     // Cost and error.
     let _ = writeln!(
         s,
-        "### Cost and error in φ (× 10⁻³)\n\n| solver | scalar | δt × | iterations / sub-steps | ms/tap | steps/tap | ms/step | {} | within the paper's error (excess × 10⁻³) | capped taps |\n|---|---|---|---|---|---|---|{}---|---|",
+        "### Cost and error in φ (× 10⁻³)\n\n| solver | scalar | δt × | iterations / sub-steps | ms/tap | steps/tap | ms/step | {} | within the paper's error (excess × 10⁻³) | in steady state (excess × 10⁻³) | capped taps |\n|---|---|---|---|---|---|---|{}---|---|---|",
         gh.iter()
             .map(|g| format!("φ − φ_ref, {g}"))
             .collect::<Vec<_>>()
@@ -184,7 +207,7 @@ pub fn markdown(t: &Tradeoff) -> String {
             .collect();
         let _ = writeln!(
             s,
-            "| {}{} | {} | {} | {} | {} | {} | {:.3} | {} | {} | {}/{}{} |",
+            "| {}{} | {} | {} | {} | {} | {} | {:.3} | {} | {} | {} | {}/{}{} |",
             c.cell.solver_label(),
             mark(c),
             c.cell.scalar_label(),
@@ -195,6 +218,7 @@ pub fn markdown(t: &Tradeoff) -> String {
             c.ms_per_step,
             errs.join(" | "),
             verdict(c),
+            steady_cell(t, &c.cell).map_or("not measured".into(), verdict),
             c.capped,
             c.taps,
             c.failed
@@ -234,13 +258,12 @@ pub fn markdown(t: &Tradeoff) -> String {
     if !t.contrasts.is_empty() {
         let _ = writeln!(
             s,
-            "\n### One change at a time (× 10⁻³, paired by pile)\n\n| change | {} |\n|---|{}",
+            "\n### One change at a time (× 10⁻³, paired by pile)\n\nIn brackets, the half-width of the unpaired (Welch) interval of the same difference: where it is not wider than the paired one, pairing by pile buys nothing.\n\n| change | {} |\n|---|{}",
             gh.join(" | "),
             "---|".repeat(d.gammas.len())
         );
         for c in &t.contrasts {
-            let v: Vec<String> = c.gammas.iter().map(|(_, i)| signed(i, 1e3, 1)).collect();
-            let _ = writeln!(s, "| {} | {} |", c.what, v.join(" | "));
+            let _ = writeln!(s, "| {} | {} |", c.what, paired_and_unpaired(c));
         }
     }
     // Overlap, energy, closed forms.
@@ -284,6 +307,364 @@ pub fn markdown(t: &Tradeoff) -> String {
         );
     }
     s.push_str(&conclusions(t));
+    if let Some(st) = &t.steady {
+        s.push_str(&steady_tables(t, st));
+        s.push_str(&steady_conclusions(t, st));
+    }
+    s
+}
+
+/// The steady-state column as `polytap tradeoff` prints it: per cell of the steady-state
+/// part, φ − φ_ref at each of its Γ and the verdicts of both rulers.
+pub fn steady_column(t: &Tradeoff) -> String {
+    let Some(st) = &t.steady else {
+        return "no steady-state part (--no-steady)".into();
+    };
+    let mut s = format!(
+        "steady state ({} piles × {} taps at Γ = {:?}, the first {} discarded), φ − φ_ref × 10⁻³:",
+        st.design.piles, st.design.taps, st.design.gammas, st.design.discard
+    );
+    for c in &st.cells {
+        let errs: Vec<String> = c
+            .gammas
+            .iter()
+            .map(|g| {
+                let e = if c.is_reference {
+                    "0".into()
+                } else {
+                    signed(&g.error, 1e3, 1)
+                };
+                format!("Γ {}: {e}", g.gamma)
+            })
+            .collect();
+        let first = t
+            .cells
+            .iter()
+            .find(|x| x.cell == c.cell)
+            .map_or("—".into(), verdict);
+        let _ = write!(
+            s,
+            "\n  {}{}: {}; within the paper's error: first taps {}, steady state {}",
+            c.label,
+            mark(c),
+            errs.join(", "),
+            first,
+            verdict(c)
+        );
+    }
+    s
+}
+
+/// Between these lines of a doc page, `--doc` writes the generated tables.
+pub const DOC_BEGIN: &str = "<!-- generated tables begin -->";
+pub const DOC_END: &str = "<!-- generated tables end -->";
+
+/// `doc` with the text between its `DOC_BEGIN` and `DOC_END` lines replaced by `tables`.
+pub fn splice(doc: &str, tables: &str) -> Result<String, String> {
+    let (Some(b), Some(e)) = (doc.find(DOC_BEGIN), doc.find(DOC_END)) else {
+        return Err(format!(
+            "no lines {DOC_BEGIN} and {DOC_END} to write the tables between"
+        ));
+    };
+    if e < b {
+        return Err(format!("{DOC_END} comes before {DOC_BEGIN}"));
+    }
+    let head = &doc[..b + DOC_BEGIN.len()];
+    Ok(format!("{head}\n\n{}\n{}", tables.trim_end(), &doc[e..]))
+}
+
+/// The generated part of a doc page (between the markers), if it has one.
+pub fn generated_part(doc: &str) -> Option<&str> {
+    let b = doc.find(DOC_BEGIN)? + DOC_BEGIN.len();
+    let e = doc.find(DOC_END)?;
+    (e >= b).then(|| doc[b..e].trim())
+}
+
+/// A cell's result in the steady-state part, if it was measured there.
+fn steady_cell<'a>(t: &'a Tradeoff, cell: &super::Cell) -> Option<&'a CellResult> {
+    t.steady.as_ref()?.cells.iter().find(|c| c.cell == *cell)
+}
+
+/// "+12.2 ± 4.6 [± 5.0]" per Γ, joined as table cells: the paired interval and, in brackets,
+/// the unpaired one's half-width.
+fn paired_and_unpaired(c: &super::Contrast) -> String {
+    c.gammas
+        .iter()
+        .enumerate()
+        .map(|(i, (_, d))| match c.unpaired.get(i) {
+            Some((_, u)) if u.half.is_finite() => {
+                format!("{} [± {:.1}]", signed(d, 1e3, 1), u.half * 1e3)
+            }
+            _ => signed(d, 1e3, 1),
+        })
+        .collect::<Vec<_>>()
+        .join(" | ")
+}
+
+/// The steady-state part's tables: φ and its error against the reference, the drift and τ
+/// of the measured window, steady state minus first taps, and the one-change contrasts.
+fn steady_tables(t: &Tradeoff, st: &Tradeoff) -> String {
+    let d = &st.design;
+    let mut s = String::new();
+    let gh: Vec<String> = d.gammas.iter().map(|g| format!("Γ = {g}")).collect();
+    let cols = |f: &dyn Fn(&str) -> String| gh.iter().map(|g| f(g)).collect::<Vec<_>>().join(" | ");
+    let _ = writeln!(
+        s,
+        "\n## Steady state\n\nDesign: the same piles (shape {}, {} particles, placement seeds {}–{}), K = {} per cell, each settled and tapped {} times at each Γ in {:?} in that order, the first {} at each Γ discarded (the transient from the previous Γ): {} measured taps per Γ per cell, each pile's mean over them one sample. Reference: {}. Every ± is a 95 % interval over the K piles (Student t), errors paired by pile; \"within the paper's error\" is the rule of the first-tap table applied to these means.\n",
+        d.shape.label(),
+        d.particles,
+        d.seed,
+        d.seed + d.piles as u64 - 1,
+        d.piles,
+        d.taps,
+        d.gammas,
+        d.discard,
+        d.piles * (d.taps - d.discard),
+        st.reference().map_or("—".into(), |c| c.label.clone()),
+    );
+    let _ = writeln!(
+        s,
+        "### Steady-state φ and its error (× 10⁻³)\n\n| setting | {} | {} | within the paper's error (excess × 10⁻³) | capped taps |\n|---|{}{}---|---|",
+        cols(&|g| format!("φ, {g}")),
+        cols(&|g| format!("φ − φ_ref, {g}")),
+        "---|".repeat(d.gammas.len()),
+        "---|".repeat(d.gammas.len()),
+    );
+    for c in &st.cells {
+        let phis: Vec<String> = c.gammas.iter().map(|g| pm(&g.phi, 1.0, 4)).collect();
+        let errs: Vec<String> = c
+            .gammas
+            .iter()
+            .map(|g| {
+                if c.is_reference {
+                    "0".into()
+                } else {
+                    signed(&g.error, 1e3, 1)
+                }
+            })
+            .collect();
+        let _ = writeln!(
+            s,
+            "| {}{} | {} | {} | {} | {}/{}{} |",
+            c.label,
+            mark(c),
+            phis.join(" | "),
+            errs.join(" | "),
+            verdict(c),
+            c.capped,
+            c.taps,
+            c.failed
+                .as_ref()
+                .map(|f| format!(" (failed: {f})"))
+                .unwrap_or_default(),
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n### Is the measured window steady? (× 10⁻³)\n\nDrift: per pile, the mean φ of the second half of the measured taps at a Γ minus that of the first half, interval over piles (0 inside: no drift resolved). τ: the integrated autocorrelation time of the measured taps, in taps, averaged over piles (`measure::autocorrelation_time`).\n\n| setting | {} | {} |\n|---|{}{}",
+        cols(&|g| format!("drift, {g}")),
+        cols(&|g| format!("τ, {g}")),
+        "---|".repeat(d.gammas.len()),
+        "---|".repeat(d.gammas.len()),
+    );
+    for c in &st.cells {
+        let drift: Vec<String> = c.gammas.iter().map(|g| signed(&g.drift, 1e3, 1)).collect();
+        let tau: Vec<String> = c.gammas.iter().map(|g| format!("{:.1}", g.tau)).collect();
+        let _ = writeln!(
+            s,
+            "| {}{} | {} | {} |",
+            c.label,
+            mark(c),
+            drift.join(" | "),
+            tau.join(" | ")
+        );
+    }
+    if let Some(first) = t.steady_minus_first.first() {
+        let common: Vec<String> = first
+            .gammas
+            .iter()
+            .map(|(g, _)| format!("Γ = {g}"))
+            .collect();
+        let _ = writeln!(
+            s,
+            "\n### Steady state − first taps (× 10⁻³, paired by pile)\n\nThe same cell's steady-state φ minus its φ over the first-tap protocol (taps {}–{} after each change of Γ, the table above), pile k of both from the same seed; in brackets the unpaired half-width.\n\n| setting | {} |\n|---|{}",
+            t.design.discard + 1,
+            t.design.taps,
+            common.join(" | "),
+            "---|".repeat(common.len())
+        );
+        for c in &t.steady_minus_first {
+            let _ = writeln!(s, "| {} | {} |", c.a, paired_and_unpaired(c));
+        }
+    }
+    if !st.contrasts.is_empty() {
+        let _ = writeln!(
+            s,
+            "\n### Steady state: one change at a time (× 10⁻³, paired by pile; in brackets the unpaired half-width)\n\n| change | {} |\n|---|{}",
+            gh.join(" | "),
+            "---|".repeat(d.gammas.len())
+        );
+        for c in &st.contrasts {
+            let _ = writeln!(s, "| {} | {} |", c.what, paired_and_unpaired(c));
+        }
+    }
+    s
+}
+
+/// The steady-state conclusions, each decided by a stated rule.
+fn steady_conclusions(t: &Tradeoff, st: &Tradeoff) -> String {
+    let mut s = String::from("\n### What the steady state decides (by rule)\n\n");
+    let mut halves: Vec<f64> = st
+        .cells
+        .iter()
+        .filter(|c| !c.is_reference)
+        .flat_map(|c| c.gammas.iter().map(|g| g.error.half))
+        .filter(|h| h.is_finite())
+        .collect();
+    halves.sort_by(f64::total_cmp);
+    if !halves.is_empty() {
+        let _ = writeln!(
+            s,
+            "- **Resolution**: the half-width of the 95 % interval of the steady-state φ − φ_ref is {:.4}–{:.4} (median {:.4}).",
+            halves[0],
+            halves[halves.len() - 1],
+            halves[halves.len() / 2]
+        );
+    }
+    // Stationarity of the measured window.
+    let drifting: Vec<String> = st
+        .cells
+        .iter()
+        .flat_map(|c| {
+            c.gammas
+                .iter()
+                .filter(|g| g.drift.is_determined() && g.drift.excludes_zero())
+                .map(move |g| {
+                    format!(
+                        "{} at Γ = {} ({})",
+                        c.label,
+                        g.gamma,
+                        signed(&g.drift, 1.0, 4)
+                    )
+                })
+        })
+        .collect();
+    let _ = writeln!(
+        s,
+        "- **Stationarity** (rule: the drift interval of every cell and Γ contains 0): {}.",
+        if drifting.is_empty() {
+            "no drift resolved in the measured window".to_string()
+        } else {
+            format!(
+                "drift resolved in {} of {} cell × Γ: {}",
+                drifting.len(),
+                st.cells.len() * st.design.gammas.len(),
+                drifting.join("; ")
+            )
+        }
+    );
+    // Does the first-tap ruler measure the steady state?
+    let moved: Vec<String> = t
+        .steady_minus_first
+        .iter()
+        .flat_map(|c| {
+            c.gammas
+                .iter()
+                .filter(|(_, i)| i.is_determined() && i.excludes_zero())
+                .map(move |(g, i)| format!("{} at Γ = {g} ({})", c.a, signed(i, 1.0, 4)))
+        })
+        .collect();
+    let _ = writeln!(
+        s,
+        "- **First taps against steady state** (rule: the paired interval of steady − first excludes 0): {}.",
+        if moved.is_empty() {
+            "the first taps are not distinguishable from the steady state in any cell".to_string()
+        } else {
+            format!("they differ in {}", moved.join("; "))
+        }
+    );
+    if let Some(paper) = st.paper() {
+        let all: Vec<String> = paper
+            .gammas
+            .iter()
+            .map(|g| format!("Γ = {}: {}", g.gamma, signed(&g.error, 1.0, 4)))
+            .collect();
+        let _ = writeln!(
+            s,
+            "- **The paper's setting in steady state**, φ − φ_ref: {}.",
+            all.join("; ")
+        );
+    }
+    for c in &st.contrasts {
+        let v: Vec<String> = c
+            .gammas
+            .iter()
+            .map(|(g, i)| format!("Γ = {g}: {}", signed(i, 1.0, 4)))
+            .collect();
+        let resolved: Vec<String> = c
+            .gammas
+            .iter()
+            .filter(|(_, i)| i.is_determined() && i.excludes_zero())
+            .map(|(g, _)| format!("{g}"))
+            .collect();
+        let _ = writeln!(
+            s,
+            "- {}: {} ({}).",
+            c.what,
+            if resolved.is_empty() {
+                "no difference resolved at any Γ".to_string()
+            } else {
+                format!("resolved at Γ = {}", resolved.join(", "))
+            },
+            v.join("; ")
+        );
+    }
+    let others: Vec<&CellResult> = st
+        .cells
+        .iter()
+        .filter(|c| !c.is_paper && !c.is_reference)
+        .collect();
+    let pass: Vec<&str> = others
+        .iter()
+        .filter(|c| c.within_paper == Some(true))
+        .map(|c| c.label.as_str())
+        .collect();
+    let _ = writeln!(
+        s,
+        "- **Rule for \"equal accuracy\" in steady state** (the first-tap rule on the steady-state means): {} of the {} other cells pass{}.",
+        pass.len(),
+        others.len(),
+        if pass.is_empty() {
+            String::new()
+        } else {
+            format!(": {}", pass.join(", "))
+        }
+    );
+    // Both rulers: within the paper's error on the first taps and in steady state.
+    let both: Vec<&CellResult> = t
+        .cells
+        .iter()
+        .filter(|c| !c.is_paper && !c.is_reference && c.within_paper == Some(true))
+        .filter(|c| steady_cell(t, &c.cell).is_some_and(|x| x.within_paper == Some(true)))
+        .collect();
+    let paper_ms = t.paper().map_or(f64::NAN, |p| p.ms_per_tap.mean);
+    match both
+        .iter()
+        .min_by(|a, b| a.ms_per_tap.mean.total_cmp(&b.ms_per_tap.mean))
+    {
+        Some(c) => {
+            let _ = writeln!(
+                s,
+                "- **Within the paper's error under both rulers** (first taps and steady state): {}; the cheapest, {}, at {:.2}× the paper setting's cost per tap (first-tap run).",
+                both.iter().map(|c| c.label.as_str()).collect::<Vec<_>>().join(", "),
+                c.label,
+                c.ms_per_tap.mean / paper_ms
+            );
+        }
+        None => s.push_str(
+            "- **No cell measured in steady state is within the paper's error under both rulers** (first taps and steady state).\n",
+        ),
+    }
     s
 }
 
