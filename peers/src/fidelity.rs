@@ -763,6 +763,8 @@ pub fn report(out: &Path, reference: &str, keep: usize) -> Result<String, String
         }
         let _ = writeln!(s, "### `{label}` − `{reference}`\n");
         let mut zs = Vec::new();
+        // Seed counts per cell (reference, other): the null depends on them.
+        let mut sizes: Vec<(usize, usize)> = Vec::new();
         let mut compact = String::new();
         let mut header_done = false;
         let _ = writeln!(
@@ -787,6 +789,7 @@ pub fn report(out: &Path, reference: &str, keep: usize) -> Result<String, String
                 let se = (ra.se * ra.se + rb.se * rb.se).sqrt();
                 let z = d / se;
                 zs.push(z);
+                sizes.push((ra.seeds, rb.seeds));
                 let _ = writeln!(
                     s,
                     "| {shape} | {} | {:.4} ± {:.4} | {:.4} ± {:.4} | {:+.4} | {:+.1} | {:.1} / {:.1} | {:.4} / {:.4} | {} / {} |",
@@ -811,13 +814,23 @@ pub fn report(out: &Path, reference: &str, keep: usize) -> Result<String, String
         let beyond = zs.iter().filter(|z| z.abs() > 2.0).count();
         let chi2: f64 = zs.iter().map(|z| z * z).sum();
         let neg = zs.iter().filter(|z| **z < 0.0).count();
+        // The yardstick: the null of Σz² and of the count beyond 2 SE for these seed counts
+        // (each SE estimated from the seeds, so z is not normal: with 3 + 3 seeds it is t₄).
+        let null = polytap::tradeoff::stats::z_null_normal(
+            &sizes,
+            polytap::tradeoff::fidelity::TRIALS,
+            34,
+        );
         let _ = writeln!(
             s,
-            "\nDifference (z) per cell:\n\n{compact}\n{} cells: {beyond} beyond 2 combined SE (expected by chance at 5 %: {:.1}), {neg} negative, Σz² = {chi2:.1} (expected {} ± {:.1} if the engines agree).",
+            "\nDifference (z) per cell:\n\n{compact}\n{} cells: {beyond} beyond 2 combined SE (engines that agree: {:.1} on average, p = {:.2}), {neg} negative, Σz² = {chi2:.1} (engines that agree, with these seed counts: median {:.0}, 5–95 % {:.0}–{:.0}; p = {:.3}).",
             zs.len(),
-            0.05 * zs.len() as f64,
-            zs.len(),
-            (2.0 * zs.len() as f64).sqrt()
+            null.mean_beyond(),
+            null.p_beyond(beyond),
+            null.sum_quantile(0.5),
+            null.sum_quantile(0.05),
+            null.sum_quantile(0.95),
+            null.p_sum(chi2),
         );
         // Cost and settling, per shape.
         let _ = writeln!(

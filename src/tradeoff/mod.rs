@@ -24,6 +24,7 @@
 //! the Pareto plot.
 #![allow(clippy::float_arithmetic)]
 
+pub mod fidelity;
 pub mod stats;
 pub mod table;
 
@@ -222,10 +223,11 @@ impl Design {
     /// the soft step with 4 sub-steps, both at δt × 1, in both scalars) and the reference, on
     /// K = 12 piles (the same placement seeds) × 30 taps at each of Γ = 12, 8, 4, 2, the first
     /// 10 discarded. Sized from the correlation time: the survey's pentagons (its levels.csv
-    /// τ, backed out of docs/figures/survey*/fig1.csv and fig6.csv) have τ ≤ 1.3 taps at
-    /// Γ ≥ 5 and 0.7–3.6 at Γ = 2–4, and φ settles into a new level within about 10 taps
-    /// (peers/FIDELITY.md, "How many taps"); 10 discarded taps are ≥ 2.8 τ, and 20 kept ones
-    /// ≥ 5.5 τ. About 1.5 core-hours (docs/tradeoff.md).
+    /// τ = n (SEM_corrected / std)² / 2, backed out of docs/figures/survey*/fig1.csv and
+    /// fig6.csv, both branches) have τ ≤ 1.3 taps at Γ ≥ 5 and 0.6–3.5 at Γ = 2–4, and φ
+    /// settles into a new level within about 10 taps (peers/FIDELITY.md, "How many taps"); 10
+    /// discarded taps are ≥ 2.9 τ, and 20 kept ones ≥ 5.7 τ. About 1.6 core-hours
+    /// (docs/tradeoff.md).
     pub fn standard_steady() -> Design {
         Design {
             shape: ShapeSpec::Sides(5),
@@ -1363,4 +1365,59 @@ pub fn replot(dir: &Path) -> Result<usize, RunError> {
     })?;
     table::write_all(&t, dir)?;
     Ok(t.cells.len())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The standard and quick designs are valid, their steady-state parts tap the same piles
+    /// and hold the reference; a steady-state part that would compare against another
+    /// reference, tap other piles or hold a cell the design lacks is refused by name.
+    #[test]
+    fn the_steady_state_part_is_checked_against_its_design() {
+        for d in [Design::standard(), Design::quick()] {
+            d.validate().unwrap();
+            let st = d.steady.as_deref().unwrap();
+            assert_eq!(st.cells[st.reference()], d.cells[d.reference()]);
+            assert!(st.cells.iter().any(Cell::is_paper));
+        }
+        let with = |f: &dyn Fn(&mut Design)| {
+            let mut d = Design::quick();
+            f(d.steady.as_deref_mut().unwrap());
+            d.validate().unwrap_err()
+        };
+        let e = with(&|s| s.cells.retain(|c| c.dt_factor != 0.5));
+        assert!(e.contains("must include the reference"), "{e}");
+        let e = with(&|s| s.seed = 7);
+        assert!(e.contains("the piles must be"), "{e}");
+        let e = with(&|s| s.cells.push(Cell::soft("f64", 2.0, 2)));
+        assert!(e.contains("is not in the design's cells"), "{e}");
+        let e = with(&|s| s.discard = s.taps);
+        assert!(
+            e.starts_with("steady state: taps = 10 with discard = 10"),
+            "{e}"
+        );
+        let e = with(&|s| s.steady = Some(Box::new(Design::quick())));
+        assert!(e.contains("cannot have its own"), "{e}");
+    }
+
+    /// The doc splice replaces only what stands between the markers, and refuses a page
+    /// without them.
+    #[test]
+    fn tables_are_spliced_between_the_markers_only() {
+        let page = format!("a\n{}\nold\n{}\nb\n", table::DOC_BEGIN, table::DOC_END);
+        let out = table::splice(&page, "new tables\n").unwrap();
+        assert_eq!(
+            out,
+            format!(
+                "a\n{}\n\nnew tables\n{}\nb\n",
+                table::DOC_BEGIN,
+                table::DOC_END
+            )
+        );
+        assert_eq!(table::generated_part(&out), Some("new tables"));
+        assert_eq!(table::splice(&out, "new tables\n").unwrap(), out);
+        assert!(table::splice("no markers", "x").is_err());
+    }
 }

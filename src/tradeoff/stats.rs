@@ -254,17 +254,178 @@ pub fn pooled_std(piles: &[Vec<f64>]) -> Interval {
     }
 }
 
+/// A standard normal deviate (Box–Muller on two PCG32 draws).
+pub fn normal(rng: &mut crate::rng::Pcg32) -> f64 {
+    let u = (f64::from(rng.next_u32()) + 0.5) / 4_294_967_296.0;
+    let v = f64::from(rng.next_u32()) / 4_294_967_296.0;
+    (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+}
+
+/// The two-sample z of a cell compared between two engines: the difference of the means over
+/// independent seeds divided by the combined standard error, (x̄_b − x̄_a) / √(s_a²/n_a +
+/// s_b²/n_b), each s the sample standard deviation over that engine's seeds (Welch's form;
+/// with n_a = n_b it equals the pooled two-sample t). NaN with fewer than two seeds on a side.
+pub fn two_sample_z(a: &[f64], b: &[f64]) -> f64 {
+    let ((ma, sa), (mb, sb)) = (mean_std(a), mean_std(b));
+    (mb - ma) / (sa * sa / a.len() as f64 + sb * sb / b.len() as f64).sqrt()
+}
+
+/// The null distribution of a comparison of many cells, each scored by [`two_sample_z`]: per
+/// simulated comparison, Σz² over the cells and the number of cells with |z| > 2. Both
+/// sorted, so quantiles and tail fractions are read off directly.
+///
+/// Why it is needed: with each standard error estimated from a few seeds, z is not normal.
+/// With 3 seeds per engine and equal spreads, z is Student's t with 4 degrees of freedom, so
+/// E z² = 2 (not 1) and P(|z| > 2) = 0.116 (not 0.046): Σz² over 25 cells has median ≈ 42,
+/// not 25 ± 7. A yardstick must come from the statistic as it is computed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ZNull {
+    pub sum_z2: Vec<f64>,
+    pub beyond: Vec<usize>,
+}
+
+impl ZNull {
+    fn from_draws(mut sum_z2: Vec<f64>, mut beyond: Vec<usize>) -> ZNull {
+        sum_z2.sort_by(f64::total_cmp);
+        beyond.sort_unstable();
+        ZNull { sum_z2, beyond }
+    }
+
+    /// The q-quantile of Σz² (nearest rank).
+    pub fn sum_quantile(&self, q: f64) -> f64 {
+        let n = self.sum_z2.len();
+        if n == 0 {
+            return f64::NAN;
+        }
+        let i = ((q * n as f64).ceil() as usize).clamp(1, n) - 1;
+        self.sum_z2[i]
+    }
+
+    /// The fraction of null draws with Σz² at least `observed`: the comparison's p-value.
+    pub fn p_sum(&self, observed: f64) -> f64 {
+        let below = self.sum_z2.partition_point(|&x| x < observed);
+        (self.sum_z2.len() - below) as f64 / self.sum_z2.len().max(1) as f64
+    }
+
+    /// The mean number of cells beyond 2 under the null.
+    pub fn mean_beyond(&self) -> f64 {
+        self.beyond.iter().sum::<usize>() as f64 / self.beyond.len().max(1) as f64
+    }
+
+    /// The fraction of null draws with at least `observed` cells beyond 2.
+    pub fn p_beyond(&self, observed: usize) -> f64 {
+        let below = self.beyond.partition_point(|&x| x < observed);
+        (self.beyond.len() - below) as f64 / self.beyond.len().max(1) as f64
+    }
+}
+
+/// Monte-Carlo null of a comparison of cells with (n_a, n_b) seeds each, under "the engines
+/// agree": in every cell both engines' seed values come from one normal law. z is then free of
+/// the cell's mean and spread, so only the seed counts matter. `trials` comparisons, from a
+/// fixed PCG32 seed (the same null every time).
+pub fn z_null_normal(sizes: &[(usize, usize)], trials: usize, seed: u64) -> ZNull {
+    let mut rng = crate::rng::Pcg32::new(seed, 0x5eed);
+    let (mut sums, mut beyond) = (Vec::with_capacity(trials), Vec::with_capacity(trials));
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    for _ in 0..trials {
+        let (mut s, mut k) = (0.0, 0);
+        for &(na, nb) in sizes {
+            a.clear();
+            b.clear();
+            a.extend((0..na).map(|_| normal(&mut rng)));
+            b.extend((0..nb).map(|_| normal(&mut rng)));
+            let z = two_sample_z(&a, &b);
+            s += z * z;
+            k += usize::from(z.abs() > 2.0);
+        }
+        sums.push(s);
+        beyond.push(k);
+    }
+    ZNull::from_draws(sums, beyond)
+}
+
+/// Permutation null of the same comparison: in every cell the two engines' seed values pooled
+/// and split again at random into groups of the original sizes (exact under "the engines'
+/// seed values are exchangeable", with no assumption of normality; with 3 + 3 seeds a cell has
+/// 20 splits). `cells`: per cell, (engine a's values, engine b's values).
+pub fn z_null_permutation(cells: &[(Vec<f64>, Vec<f64>)], trials: usize, seed: u64) -> ZNull {
+    let mut rng = crate::rng::Pcg32::new(seed, 0x9e3);
+    let (mut sums, mut beyond) = (Vec::with_capacity(trials), Vec::with_capacity(trials));
+    let mut pool = Vec::new();
+    for _ in 0..trials {
+        let (mut s, mut k) = (0.0, 0);
+        for (a, b) in cells {
+            pool.clear();
+            pool.extend(a.iter().chain(b).copied());
+            // Fisher–Yates: the first a.len() values after the shuffle are engine a's.
+            for i in (1..pool.len()).rev() {
+                let j = (rng.next_u64() % (i as u64 + 1)) as usize;
+                pool.swap(i, j);
+            }
+            let z = two_sample_z(&pool[..a.len()], &pool[a.len()..]);
+            s += z * z;
+            k += usize::from(z.abs() > 2.0);
+        }
+        sums.push(s);
+        beyond.push(k);
+    }
+    ZNull::from_draws(sums, beyond)
+}
+
+/// The smallest difference a cell's comparison detects, in units of the seed-to-seed standard
+/// deviation σ (taken equal in both engines): the shift δ/σ at which |z| exceeds the null's
+/// two-sided critical value at level `alpha` with probability `power`, with (n_a, n_b) seeds.
+/// Monte Carlo (`trials` draws, fixed seed; the same normal draws at every shift, so the power
+/// curve is smooth in it) and bisection. With 3 + 3 seeds, 5 % and 80 % it is ≈ 3.2:
+/// the critical value is Student t₄'s 2.78, not 1.96.
+pub fn detectable_shift(n_a: usize, n_b: usize, alpha: f64, power: f64, trials: usize) -> f64 {
+    let mut rng = crate::rng::Pcg32::new(0xde7ec7, 1);
+    let draws: Vec<(Vec<f64>, Vec<f64>)> = (0..trials)
+        .map(|_| {
+            (
+                (0..n_a).map(|_| normal(&mut rng)).collect(),
+                (0..n_b).map(|_| normal(&mut rng)).collect(),
+            )
+        })
+        .collect();
+    let mut null: Vec<f64> = draws
+        .iter()
+        .map(|(a, b)| two_sample_z(a, b).abs())
+        .collect();
+    null.sort_by(f64::total_cmp);
+    let crit = null[(((1.0 - alpha) * trials as f64).ceil() as usize).clamp(1, trials) - 1];
+    let power_at = |delta: f64| {
+        draws
+            .iter()
+            .filter(|(a, b)| {
+                let b: Vec<f64> = b.iter().map(|x| x + delta).collect();
+                two_sample_z(a, &b).abs() > crit
+            })
+            .count() as f64
+            / trials as f64
+    };
+    let (mut lo, mut hi) = (0.0, 1.0);
+    while power_at(hi) < power {
+        hi *= 2.0;
+        if hi > 1e3 {
+            return f64::INFINITY;
+        }
+    }
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        if power_at(mid) < power {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    hi
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::rng::Pcg32;
-
-    /// A standard normal deviate (Box–Muller on two PCG32 draws).
-    fn normal(rng: &mut Pcg32) -> f64 {
-        let u = (f64::from(rng.next_u32()) + 0.5) / 4_294_967_296.0;
-        let v = f64::from(rng.next_u32()) / 4_294_967_296.0;
-        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
-    }
 
     /// K independent AR(1) series x_{t+1} = μ + a (x_t − μ) + σ ξ, each started in its
     /// stationary law, M values each: one ensemble like a cell's piles at one Γ.
@@ -435,5 +596,107 @@ mod tests {
         let rate = covered as f64 / trials as f64;
         println!("coverage {rate:.3}");
         assert!(rate >= 0.85, "coverage {rate}");
+    }
+
+    /// The calibrated null of Σz² with 3 seeds per engine is what Student t with 4 degrees of
+    /// freedom gives (P(|t₄| > 2) = 0.1161, E t₄² = 2), far from the normal yardstick
+    /// (25 ± 7.1, 1.2 beyond 2); with 30 seeds per engine it approaches the normal one. So the
+    /// null depends on how the errors were estimated, and the check can tell.
+    #[test]
+    fn the_null_of_sum_z2_follows_how_the_errors_were_estimated() {
+        let few = z_null_normal(&[(3, 3); 25], 20_000, 1);
+        let (m, lo, hi) = (
+            few.sum_quantile(0.5),
+            few.sum_quantile(0.05),
+            few.sum_quantile(0.95),
+        );
+        println!(
+            "3 seeds: median {m:.1}, 5-95 % {lo:.1}-{hi:.1}, beyond {:.2}",
+            few.mean_beyond()
+        );
+        assert!((38.0..46.0).contains(&m), "median {m}");
+        assert!(
+            (18.0..25.0).contains(&lo) && (85.0..120.0).contains(&hi),
+            "{lo} {hi}"
+        );
+        assert!(
+            (few.mean_beyond() - 25.0 * 0.1161).abs() < 0.1,
+            "{}",
+            few.mean_beyond()
+        );
+        let many = z_null_normal(&[(30, 30); 25], 5_000, 2);
+        let m = many.sum_quantile(0.5);
+        println!("30 seeds: median {m:.1}, beyond {:.2}", many.mean_beyond());
+        assert!((22.0..28.0).contains(&m), "median {m}");
+        assert!(many.mean_beyond() < 1.6, "{}", many.mean_beyond());
+        // Tail fractions: p of the median is about one half, of the 95 % point about 5 %.
+        assert!((few.p_sum(few.sum_quantile(0.5)) - 0.5).abs() < 0.01);
+        assert!((few.p_sum(few.sum_quantile(0.95)) - 0.05).abs() < 0.01);
+        assert_eq!(few.p_sum(f64::INFINITY), 0.0);
+        assert_eq!(few.p_beyond(0), 1.0);
+    }
+
+    /// Comparisons of engines that agree (each cell: both engines' 3 seed values from one
+    /// normal law of its own mean and spread) reach p < 0.05 on the calibrated null about 5 % of
+    /// the time, and most of the time on the normal yardstick's "2 σ above 25"; engines that
+    /// differ by 3 σ in every cell are found nearly always. The permutation null, which assumes
+    /// no normal law, gives about the same median.
+    #[test]
+    fn the_calibrated_null_holds_its_level_and_detects_a_shift() {
+        let null = z_null_normal(&[(3, 3); 25], 20_000, 3);
+        let mut rng = Pcg32::new(41, 5);
+        type Cells = Vec<(Vec<f64>, Vec<f64>)>;
+        let comparison = |rng: &mut Pcg32, shift: f64| -> (f64, Cells) {
+            let cells: Cells = (0..25)
+                .map(|c| {
+                    let (mu, sigma) = (0.75 + 0.004 * c as f64, 0.001 * (1 + c % 7) as f64);
+                    (
+                        (0..3).map(|_| mu + sigma * normal(rng)).collect(),
+                        (0..3).map(|_| mu + sigma * (shift + normal(rng))).collect(),
+                    )
+                })
+                .collect();
+            let s = cells.iter().map(|(a, b)| two_sample_z(a, b).powi(2)).sum();
+            (s, cells)
+        };
+        let trials = 400;
+        let (mut calibrated, mut naive, mut detected) = (0, 0, 0);
+        let mut perm_medians = Vec::new();
+        for t in 0..trials {
+            let (s, cells) = comparison(&mut rng, 0.0);
+            calibrated += usize::from(null.p_sum(s) < 0.05);
+            naive += usize::from(s > 25.0 + 2.0 * 50f64.sqrt());
+            if t < 20 {
+                perm_medians.push(z_null_permutation(&cells, 2_000, t as u64).sum_quantile(0.5));
+            }
+            let (s, _) = comparison(&mut rng, 3.0);
+            detected += usize::from(null.p_sum(s) < 0.05);
+        }
+        let rate = |n: usize| n as f64 / trials as f64;
+        perm_medians.sort_by(f64::total_cmp);
+        let pm = perm_medians[perm_medians.len() / 2];
+        println!(
+            "false alarms: calibrated {:.3}, normal yardstick {:.3}; 3 σ found {:.3}; permutation median {pm:.1}",
+            rate(calibrated),
+            rate(naive),
+            rate(detected)
+        );
+        assert!(rate(calibrated) <= 0.08, "{}", rate(calibrated));
+        assert!(rate(naive) > 0.4, "{}", rate(naive));
+        assert!(rate(detected) > 0.95, "{}", rate(detected));
+        assert!((30.0..50.0).contains(&pm), "{pm}");
+    }
+
+    /// The smallest detectable shift: with many seeds, the normal answer (1.96 + 0.84) √(2/n);
+    /// with 3 + 3, the critical value is t₄'s and the shift much larger.
+    #[test]
+    fn the_detectable_shift_grows_as_the_seeds_get_few() {
+        let many = detectable_shift(30, 30, 0.05, 0.8, 20_000);
+        let normal_answer = (1.96 + 0.8416) * (2.0f64 / 30.0).sqrt();
+        let few = detectable_shift(3, 3, 0.05, 0.8, 20_000);
+        println!("30 + 30: {many:.3} (normal {normal_answer:.3}); 3 + 3: {few:.3}");
+        assert!((many / normal_answer - 1.0).abs() < 0.05, "{many}");
+        assert!((2.9..3.8).contains(&few), "{few}");
+        assert!(detectable_shift(9, 9, 0.05, 0.8, 20_000) < few);
     }
 }

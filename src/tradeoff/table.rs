@@ -361,22 +361,31 @@ pub const DOC_END: &str = "<!-- generated tables end -->";
 
 /// `doc` with the text between its `DOC_BEGIN` and `DOC_END` lines replaced by `tables`.
 pub fn splice(doc: &str, tables: &str) -> Result<String, String> {
-    let (Some(b), Some(e)) = (doc.find(DOC_BEGIN), doc.find(DOC_END)) else {
-        return Err(format!(
-            "no lines {DOC_BEGIN} and {DOC_END} to write the tables between"
-        ));
+    splice_between(doc, DOC_BEGIN, DOC_END, tables)
+}
+
+/// `doc` with the text between the marker lines `begin` and `end` replaced by `text` (a
+/// blank line after `begin`; the rest of the page as it was).
+pub fn splice_between(doc: &str, begin: &str, end: &str, text: &str) -> Result<String, String> {
+    let (Some(b), Some(e)) = (doc.find(begin), doc.find(end)) else {
+        return Err(format!("no lines {begin} and {end} to write between"));
     };
     if e < b {
-        return Err(format!("{DOC_END} comes before {DOC_BEGIN}"));
+        return Err(format!("{end} comes before {begin}"));
     }
-    let head = &doc[..b + DOC_BEGIN.len()];
-    Ok(format!("{head}\n\n{}\n{}", tables.trim_end(), &doc[e..]))
+    let head = &doc[..b + begin.len()];
+    Ok(format!("{head}\n\n{}\n{}", text.trim_end(), &doc[e..]))
 }
 
 /// The generated part of a doc page (between the markers), if it has one.
 pub fn generated_part(doc: &str) -> Option<&str> {
-    let b = doc.find(DOC_BEGIN)? + DOC_BEGIN.len();
-    let e = doc.find(DOC_END)?;
+    between(doc, DOC_BEGIN, DOC_END)
+}
+
+/// The text between the marker lines `begin` and `end`, trimmed, if both are there.
+pub fn between<'a>(doc: &'a str, begin: &str, end: &str) -> Option<&'a str> {
+    let b = doc.find(begin)? + begin.len();
+    let e = doc.find(end)?;
     (e >= b).then(|| doc[b..e].trim())
 }
 
