@@ -176,8 +176,9 @@ struct TradeoffArgs {
     /// tradeoff.{csv,md,json} and pareto.{svg,png}; an interrupted trade-off resumes from it.
     #[arg(long, default_value = "runs/tradeoff")]
     out: PathBuf,
-    /// Recompute the tables and the plot from DIR/units.json (or, for an older trade-off
-    /// without one, redraw them from DIR/tradeoff.json) instead of measuring.
+    /// Recompute the tables and the plot from DIR/units.json or DIR/units.json.gz (or, for an
+    /// older trade-off without either, redraw them from DIR/tradeoff.json) instead of
+    /// measuring.
     #[arg(long)]
     replot: bool,
     /// Also write the tables into FILE, between its lines `<!-- generated tables begin -->`

@@ -181,8 +181,8 @@ fn bad_options_exit_2_with_a_line_naming_the_problem() {
 }
 
 /// The per-pile data are the whole record: `--replot` recomputes tradeoff.json, .csv and .md
-/// from units.json byte for byte, and `--doc` writes the tables into a page between its
-/// markers, leaving the rest of it as it was.
+/// from units.json (here gzip'd, as committed) byte for byte, and `--doc` writes the tables
+/// into a page between its markers, leaving the rest of it as it was.
 #[test]
 fn the_tables_are_recomputed_from_the_per_pile_data_byte_for_byte() {
     let d = tiny();
@@ -193,7 +193,13 @@ fn the_tables_are_recomputed_from_the_per_pile_data_byte_for_byte() {
         .iter()
         .map(|f| read(f))
         .collect();
-    // The unit files are not needed: units.json holds every pile's values.
+    // The unit files are not needed: units.json holds every pile's values, and it is read
+    // gzip'd too (the committed form).
+    let json = read("units.json");
+    let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
+    std::io::Write::write_all(&mut gz, &json).unwrap();
+    std::fs::write(dir.join("units.json.gz"), gz.finish().unwrap()).unwrap();
+    std::fs::remove_file(dir.join("units.json")).unwrap();
     std::fs::remove_dir_all(dir.join("units")).unwrap();
     std::fs::remove_dir_all(dir.join("steady")).unwrap();
     for f in ["tradeoff.json", "tradeoff.csv", "tradeoff.md"] {
@@ -255,4 +261,53 @@ fn the_committed_tables_are_the_committed_run() {
         Some(md.trim()),
         "docs/tradeoff.md does not show docs/tradeoff/tradeoff.md between its markers"
     );
+}
+
+/// `polytap tradeoff --quick` prints the steady-state column: the quick design (its five
+/// cells, its steady-state part of three), shrunk to 30 pentagons, 2 piles and one Γ so that
+/// it takes seconds, prints one line per steady-state cell with its φ − φ_ref at each Γ and
+/// both rulers' verdicts — the numbers of its tradeoff.json.
+#[test]
+fn the_quick_tradeoff_prints_the_steady_state_column() {
+    let out = scratch("quick");
+    let o = Command::new(env!("CARGO_BIN_EXE_polytap"))
+        .args(["tradeoff", "--quick", "--particles", "30", "--piles", "2"])
+        .args(["--taps", "2", "--gammas", "4", "--steady-piles", "2"])
+        .args(["--steady-taps", "3", "--steady-discard", "1"])
+        .args(["--steady-gammas", "4", "--jobs", "2", "--quiet", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let t: Tradeoff =
+        serde_json::from_str(&std::fs::read_to_string(out.join("tradeoff.json")).unwrap()).unwrap();
+    let quick = Design::quick();
+    let st = t.steady.as_deref().expect("a steady-state part");
+    assert_eq!(st.design.cells, quick.steady.as_deref().unwrap().cells);
+    assert_eq!(t.design.cells, quick.cells);
+    assert!(
+        text.contains(
+            "steady state (2 piles × 3 taps at Γ = [4.0], the first 1 discarded), φ − φ_ref × 10⁻³:"
+        ),
+        "{text}"
+    );
+    for c in &st.cells {
+        let line = text
+            .lines()
+            .find(|l| l.starts_with(&format!("  {}", c.label)))
+            .unwrap_or_else(|| panic!("no line for {} in\n{text}", c.label));
+        let e = &c.gammas[0].error;
+        let shown = if c.is_reference {
+            "Γ 4: 0;".to_string()
+        } else {
+            format!("Γ 4: {:+.1} ± {:.1};", e.mean * 1e3, e.half * 1e3)
+        };
+        assert!(line.contains(&shown), "{line} does not show {shown}");
+        assert!(
+            line.contains("within the paper's error: first taps ")
+                && line.contains(", steady state "),
+            "{line}"
+        );
+    }
 }

@@ -1342,14 +1342,37 @@ pub fn write_doc(dir: &Path, doc: &Path) -> Result<(), RunError> {
     write_atomic(doc, &text)
 }
 
-/// The per-pile data of `dir` (its units.json), if it has one.
+/// The per-pile data of `dir`: its units.json, or else units.json.gz (the committed form,
+/// `gzip -9n units.json`), if it has either.
 pub fn read_pile_data(dir: &Path) -> Result<Option<PileData>, RunError> {
-    read_json(&dir.join("units.json"))
+    if let Some(d) = read_json(&dir.join("units.json"))? {
+        return Ok(Some(d));
+    }
+    let gz = dir.join("units.json.gz");
+    let raw = match std::fs::read(&gz) {
+        Ok(r) => r,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => {
+            return Err(RunError::Failed(format!(
+                "cannot read {}: {e}",
+                gz.display()
+            )));
+        }
+    };
+    let mut text = String::new();
+    std::io::Read::read_to_string(&mut flate2::read::GzDecoder::new(&raw[..]), &mut text)
+        .map_err(|e| RunError::Input(format!("{} is not gzip'd text: {e}", gz.display())))?;
+    serde_json::from_str(&text).map(Some).map_err(|e| {
+        RunError::Input(format!(
+            "{} is not a trade-off's per-pile data of this version ({e})",
+            gz.display()
+        ))
+    })
 }
 
 /// Recompute tradeoff.json, .csv, .md and the Pareto plot from `dir`'s per-pile data
-/// (units.json); a directory without one (a trade-off of an older version) is redrawn from
-/// its tradeoff.json.
+/// (units.json or units.json.gz, `read_pile_data`); a directory without either (a trade-off
+/// of an older version) is redrawn from its tradeoff.json.
 pub fn replot(dir: &Path) -> Result<usize, RunError> {
     if let Some(data) = read_pile_data(dir)? {
         let t = aggregate(&data);

@@ -422,6 +422,38 @@ pub fn detectable_shift(n_a: usize, n_b: usize, alpha: f64, power: f64, trials: 
     hi
 }
 
+/// One-sided z quantile of 80 % power (Φ⁻¹(0.8)).
+const Z_POWER_80: f64 = 0.841_621_233_572_914_3;
+
+/// The smallest true difference a paired interval over `k` piles resolves (excludes 0 at 95 %)
+/// with 80 % power, when the per-pile differences have standard deviation `sd`:
+/// (t₀.₉₇₅(k − 1) + z₀.₈) · sd / √k (the normal approximation for the power quantile; NaN
+/// for k < 2 or an unknown sd).
+pub fn detectable_difference(sd: f64, k: usize) -> f64 {
+    if k < 2 || !sd.is_finite() {
+        return f64::NAN;
+    }
+    (t975(k - 1) + Z_POWER_80) * sd / (k as f64).sqrt()
+}
+
+/// The per-pile standard deviation behind a t-interval over its `n` piles (half · √n / t).
+pub fn pile_sd(i: &Interval) -> f64 {
+    if i.n < 2 || !i.half.is_finite() {
+        return f64::NAN;
+    }
+    i.half * (i.n as f64).sqrt() / t975(i.n - 1)
+}
+
+/// The fewest piles (2 to `max`) whose paired interval would resolve a true difference `d`
+/// with 80 % power, per-pile differences of standard deviation `sd`
+/// ([`detectable_difference`] ≤ |d|); `None` if more than `max` would be needed (or d = 0).
+pub fn piles_to_resolve(sd: f64, d: f64, max: usize) -> Option<usize> {
+    if !sd.is_finite() || !d.is_finite() || d == 0.0 {
+        return None;
+    }
+    (2..=max).find(|&k| detectable_difference(sd, k) <= d.abs())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -444,6 +476,29 @@ mod tests {
                     .collect()
             })
             .collect()
+    }
+
+    /// The power arithmetic: with sd 1 and 12 piles a difference of (2.201 + 0.842) / √12 =
+    /// 0.878 is the smallest resolved; halving it takes about 4× the piles (the t quantile
+    /// shrinks a little too); the sd is backed out of an interval exactly; no piles resolve 0.
+    #[test]
+    fn the_piles_needed_follow_the_detectable_difference() {
+        let d12 = detectable_difference(1.0, 12);
+        assert!(
+            (d12 - (2.201 + 0.8416) / 12f64.sqrt()).abs() < 1e-3,
+            "{d12}"
+        );
+        assert_eq!(piles_to_resolve(1.0, d12, 1000), Some(12));
+        assert_eq!(piles_to_resolve(1.0, d12 * 0.999, 1000), Some(13));
+        let k = piles_to_resolve(1.0, d12 / 2.0, 1000).unwrap();
+        assert!((42..=46).contains(&k), "{k}");
+        assert_eq!(piles_to_resolve(1.0, 0.0, 1000), None);
+        assert_eq!(piles_to_resolve(1.0, 0.01, 1000), None);
+        let xs: Vec<f64> = (0..12).map(|i| f64::from(i) * 0.1).collect();
+        let i = mean_interval(&xs);
+        let (_, s) = mean_std(&xs);
+        assert!((pile_sd(&i) - s).abs() < 1e-12);
+        assert!(detectable_difference(1.0, 1).is_nan());
     }
 
     #[test]

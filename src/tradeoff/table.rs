@@ -468,6 +468,7 @@ fn steady_tables(t: &Tradeoff, st: &Tradeoff) -> String {
                 .unwrap_or_default(),
         );
     }
+    s.push_str(&power_table(st));
     let _ = writeln!(
         s,
         "\n### Is the measured window steady? (× 10⁻³)\n\nDrift: per pile, the mean φ of the second half of the measured taps at a Γ minus that of the first half, interval over piles (0 inside: no drift resolved). τ: the integrated autocorrelation time of the measured taps, in taps, averaged over piles (`measure::autocorrelation_time`).\n\n| setting | {} | {} |\n|---|{}{}",
@@ -516,6 +517,58 @@ fn steady_tables(t: &Tradeoff, st: &Tradeoff) -> String {
         for c in &st.contrasts {
             let _ = writeln!(s, "| {} | {} |", c.what, paired_and_unpaired(c));
         }
+    }
+    s
+}
+
+/// A power cell: the smallest difference this design resolves with 80 % power (× 10⁻³), and
+/// "resolved" when the interval already excludes 0, else the piles (at the same taps per pile)
+/// whose interval would resolve a true difference of the observed size.
+fn power_cell(i: &Interval, taps: usize) -> String {
+    use super::{MAX_PILES, stats};
+    let sd = stats::pile_sd(i);
+    if !sd.is_finite() {
+        return "—".into();
+    }
+    let det = stats::detectable_difference(sd, i.n) * 1e3;
+    if i.excludes_zero() {
+        return format!("{det:.1}; resolved");
+    }
+    match stats::piles_to_resolve(sd, i.mean, MAX_PILES) {
+        Some(k) => format!("{det:.1}; {k} × {taps}"),
+        None => format!("{det:.1}; > {MAX_PILES} × {taps}"),
+    }
+}
+
+/// The steady-state part's power: per cell against the reference and per one-change contrast,
+/// at each Γ, what the design can resolve and the piles × taps that would resolve the observed
+/// difference.
+fn power_table(st: &Tradeoff) -> String {
+    let d = &st.design;
+    let gh: Vec<String> = d.gammas.iter().map(|g| format!("Γ = {g}")).collect();
+    let mut s = format!(
+        "\n### Power (× 10⁻³)\n\nPer Γ: the smallest difference the paired interval over these K = {} piles resolves with 80 % power ((t₀.₉₇₅(K − 1) + z₀.₈) s/√K, s the per-pile differences' standard deviation), then \"resolved\" if the interval excludes 0, or the piles × taps per Γ (the same {} taps, {} measured) whose interval would resolve a true difference of the observed size with 80 % power (the per-pile spread taken as measured; more taps per pile shrink only its within-pile part).\n\n| difference | {} |\n|---|{}\n",
+        d.piles,
+        d.taps,
+        d.taps - d.discard,
+        gh.join(" | "),
+        "---|".repeat(d.gammas.len())
+    );
+    for c in st.cells.iter().filter(|c| !c.is_reference) {
+        let v: Vec<String> = c
+            .gammas
+            .iter()
+            .map(|g| power_cell(&g.error, d.taps))
+            .collect();
+        let _ = writeln!(s, "| {} − reference | {} |", c.label, v.join(" | "));
+    }
+    for c in &st.contrasts {
+        let v: Vec<String> = c
+            .gammas
+            .iter()
+            .map(|(_, i)| power_cell(i, d.taps))
+            .collect();
+        let _ = writeln!(s, "| {} | {} |", c.what, v.join(" | "));
     }
     s
 }
@@ -604,6 +657,35 @@ fn steady_conclusions(t: &Tradeoff, st: &Tradeoff) -> String {
             all.join("; ")
         );
     }
+    // Against the reference: what is resolved, and what would decide the rest.
+    let (mut resolved, mut open) = (Vec::new(), Vec::new());
+    for c in st.cells.iter().filter(|c| !c.is_reference) {
+        for g in c.gammas.iter().filter(|g| g.error.is_determined()) {
+            let at = format!("{} at Γ = {}", c.label, g.gamma);
+            if g.error.excludes_zero() {
+                resolved.push(format!("{at} ({})", signed(&g.error, 1.0, 4)));
+            } else {
+                open.push(format!("{at} ({})", power_cell(&g.error, st.design.taps)));
+            }
+        }
+    }
+    let _ = writeln!(
+        s,
+        "- **Steady-state φ − φ_ref** (rule: resolved when its paired interval excludes 0): resolved in {} of {} cell × Γ{}; not resolved, with the smallest difference resolved at 80 % power × 10⁻³ and the piles × taps that would resolve the observed one (the power table), in {}{}.",
+        resolved.len(),
+        resolved.len() + open.len(),
+        if resolved.is_empty() {
+            String::new()
+        } else {
+            format!(": {}", resolved.join("; "))
+        },
+        open.len(),
+        if open.is_empty() {
+            String::new()
+        } else {
+            format!(": {}", open.join("; "))
+        }
+    );
     for c in &st.contrasts {
         let v: Vec<String> = c
             .gammas
