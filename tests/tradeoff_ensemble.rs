@@ -236,31 +236,115 @@ fn the_tables_are_recomputed_from_the_per_pile_data_byte_for_byte() {
     assert!(!text.contains("old"));
 }
 
-/// The committed trade-off (`docs/tradeoff/`) is one run of the standard design's first-tap
-/// part: its tables are what `table::markdown` makes of its tradeoff.json, and
-/// `docs/tradeoff.md` shows them between its markers.
+/// The committed trade-off (`docs/tradeoff/`) is one run of the standard design, both parts,
+/// and its per-pile data are committed (units.json.gz): tradeoff.json, .csv and .md are what
+/// `aggregate` and `table` make of them, byte for byte; design.json names the same engine; and
+/// `docs/tradeoff.md` shows the tables between its markers.
 #[test]
-fn the_committed_tables_are_the_committed_run() {
+fn the_committed_tables_are_the_committed_per_pile_data() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let dir = root.join("docs/tradeoff");
-    let t: Tradeoff =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("tradeoff.json")).unwrap()).unwrap();
-    let first_taps = Design {
-        steady: None,
-        ..Design::standard()
-    };
-    assert_eq!(t.design, first_taps);
-    let md = polytap::tradeoff::table::markdown(&t);
+    let data = polytap::tradeoff::read_pile_data(&dir)
+        .unwrap()
+        .expect("docs/tradeoff holds its per-pile data (units.json.gz)");
+    assert_eq!(data.design, Design::standard());
+    let stamp: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("design.json")).unwrap()).unwrap();
+    assert_eq!(stamp["engine"], data.engine.as_str());
+    let st = data.design.steady.as_deref().unwrap();
     assert_eq!(
-        md,
-        std::fs::read_to_string(dir.join("tradeoff.md")).unwrap()
+        data.units.len(),
+        data.design.cells.len() * data.design.piles
+    );
+    assert_eq!(data.steady_units.len(), st.cells.len() * st.piles);
+    let t = polytap::tradeoff::aggregate(&data);
+    let read = |f: &str| std::fs::read_to_string(dir.join(f)).unwrap();
+    let json = serde_json::to_string_pretty(&t).unwrap() + "\n";
+    assert!(
+        json == read("tradeoff.json"),
+        "tradeoff.json is not its units' aggregate"
+    );
+    assert!(
+        polytap::tradeoff::table::csv(&t) == read("tradeoff.csv"),
+        "tradeoff.csv is not its units' aggregate"
+    );
+    let md = polytap::tradeoff::table::markdown(&t);
+    assert!(
+        md == read("tradeoff.md"),
+        "tradeoff.md is not its units' aggregate"
     );
     let doc = std::fs::read_to_string(root.join("docs/tradeoff.md")).unwrap();
     assert_eq!(
         polytap::tradeoff::table::generated_part(&doc),
         Some(md.trim()),
-        "docs/tradeoff.md does not show docs/tradeoff/tradeoff.md between its markers"
+        "docs/tradeoff.md does not show docs/tradeoff/tradeoff.md between its markers (regenerate: polytap tradeoff --replot --out docs/tradeoff --doc docs/tradeoff.md)"
     );
+}
+
+/// Every "a ± b" in docs/tradeoff.md's prose (outside the generated tables) is a number the
+/// generated tables show — as written, or the same value in units of 10⁻³ as the tables
+/// print errors — so no interval in the text comes from anywhere but the committed data. Every
+/// ± of the prose must be of that form (a number on each side), so none escapes the check.
+#[test]
+fn every_interval_in_the_prose_is_one_the_tables_show() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let doc = std::fs::read_to_string(root.join("docs/tradeoff.md"))
+        .unwrap()
+        .replace('−', "-");
+    let tables = polytap::tradeoff::table::generated_part(&doc)
+        .expect("docs/tradeoff.md has its generated tables")
+        .to_string();
+    // The prose with its line breaks and indents as single spaces.
+    let prose = doc
+        .replace(&tables, "")
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ");
+    let numeric = |c: char| c.is_ascii_digit() || c == '.' || c == '+' || c == '-';
+    // `s` occurs in the tables as a whole number pair, not inside a longer number.
+    let shows = |s: &str| {
+        tables.match_indices(s).any(|(j, _)| {
+            let (head, tail) = (&tables[..j], &tables[j + s.len()..]);
+            !head.ends_with(|c: char| c.is_ascii_digit() || c == '.')
+                && !tail.starts_with(|c: char| c.is_ascii_digit())
+        })
+    };
+    let sep = " ± ";
+    assert_eq!(
+        prose.matches('±').count(),
+        prose.matches(sep).count(),
+        "a ± in docs/tradeoff.md's prose without a space on each side"
+    );
+    let mut checked = 0;
+    for (i, _) in prose.match_indices(sep) {
+        let head = &prose[..i];
+        let before = &head[head.trim_end_matches(numeric).len()..];
+        let tail = &prose[i + sep.len()..];
+        let after = tail[..tail.len()
+            - tail
+                .trim_start_matches(|c: char| c.is_ascii_digit() || c == '.')
+                .len()]
+            .trim_end_matches('.');
+        let context: String = {
+            let h: Vec<char> = head.chars().rev().take(40).collect();
+            h.into_iter()
+                .rev()
+                .chain(" ± ".chars())
+                .chain(tail.chars().take(20))
+                .collect()
+        };
+        let (Ok(a), Ok(b)) = (before.parse::<f64>(), after.parse::<f64>()) else {
+            panic!("docs/tradeoff.md: a ± that is not \"number ± number\": …{context}…");
+        };
+        let verbatim = format!("{before} ± {after}");
+        let milli = format!("{:+.1} ± {:.1}", a * 1e3, b * 1e3);
+        assert!(
+            shows(&verbatim) || shows(&milli),
+            "docs/tradeoff.md says {verbatim}, which its generated tables do not show (…{context}…)"
+        );
+        checked += 1;
+    }
+    assert!(checked >= 10, "only {checked} intervals found in the prose");
 }
 
 /// `polytap tradeoff --quick` prints the steady-state column: the quick design (its five
