@@ -132,8 +132,10 @@ enum Command {
 
 #[derive(Args, Debug)]
 struct TradeoffArgs {
-    /// The short design (5 cells × 8 piles × 3 taps at each Γ: minutes) instead of the
-    /// standard one (27 cells × 12 piles × 4 taps: about 45 minutes on 2 cores).
+    /// The short design (5 cells × 8 piles × 3 taps at each Γ, and 3 cells × 4 piles × 10
+    /// taps in steady state: minutes) instead of the standard one (27 cells × 12 piles × 4
+    /// taps, and 5 cells × 12 piles × 30 taps at each of 4 Γ in steady state: about 1.6
+    /// CPU-hours of taps).
     #[arg(long)]
     quick: bool,
     /// The particle shape: a number of sides or "disk" (default: the design's, 5).

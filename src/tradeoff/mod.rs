@@ -226,8 +226,8 @@ impl Design {
     /// τ = n (SEM_corrected / std)² / 2, backed out of docs/figures/survey*/fig1.csv and
     /// fig6.csv, both branches) have τ ≤ 1.3 taps at Γ ≥ 5 and 0.6–3.5 at Γ = 2–4, and φ
     /// settles into a new level within about 10 taps (peers/FIDELITY.md, "How many taps"); 10
-    /// discarded taps are ≥ 2.9 τ, and 20 kept ones ≥ 5.7 τ. About 1.6 core-hours
-    /// (docs/tradeoff.md).
+    /// discarded taps are ≥ 2.9 τ, and 20 kept ones ≥ 5.7 τ. Its taps took 1.16 CPU-hours in
+    /// the committed run (docs/tradeoff.md), the first-tap part's 0.46.
     pub fn standard_steady() -> Design {
         Design {
             shape: ShapeSpec::Sides(5),
