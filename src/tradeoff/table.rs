@@ -671,7 +671,7 @@ fn steady_conclusions(t: &Tradeoff, st: &Tradeoff) -> String {
     }
     let _ = writeln!(
         s,
-        "- **Steady-state φ − φ_ref** (rule: resolved when its paired interval excludes 0): resolved in {} of {} cell × Γ{}; not resolved, with the smallest difference resolved at 80 % power × 10⁻³ and the piles × taps that would resolve the observed one (the power table), in {}{}.",
+        "- **Steady-state φ − φ_ref** (rule: resolved when its paired interval excludes 0): resolved in {} of {} cell × Γ{}{}.",
         resolved.len(),
         resolved.len() + open.len(),
         if resolved.is_empty() {
@@ -679,11 +679,14 @@ fn steady_conclusions(t: &Tradeoff, st: &Tradeoff) -> String {
         } else {
             format!(": {}", resolved.join("; "))
         },
-        open.len(),
         if open.is_empty() {
             String::new()
         } else {
-            format!(": {}", open.join("; "))
+            format!(
+                "; not resolved, with the smallest difference resolved at 80 % power × 10⁻³ and the piles × taps that would resolve the observed one (the power table), in {}: {}",
+                open.len(),
+                open.join("; ")
+            )
         }
     );
     for c in &st.contrasts {
