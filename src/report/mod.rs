@@ -9,6 +9,7 @@
 #![allow(clippy::float_arithmetic)]
 
 pub mod anneal;
+pub mod ensemble;
 pub mod figures;
 pub mod movie;
 pub mod pile;
