@@ -203,9 +203,14 @@ struct SweepArgs {
     /// Shapes to run, e.g. 3,4,5,6,14,disk (default: the preset's).
     #[arg(long)]
     shapes: Option<String>,
-    /// Independent N = 14 fine-ΔΓ realizations for Fig. 4.
+    /// Independent N = 14 fine-ΔΓ realizations for Fig. 4 (0 to 99).
     #[arg(long, default_value_t = 2)]
     realizations: u32,
+    /// Independent piles per shape, 1 to 99 (default: the preset's sweep plan's, 1): every
+    /// coarse run, other fine shape and anneal runs K times from seeds 10 000 apart; the
+    /// summary's errors then come from the spread between piles.
+    #[arg(long)]
+    piles: Option<i64>,
     /// Override the number of particles of every run.
     #[arg(long)]
     particles: Option<i64>,
@@ -232,11 +237,16 @@ impl SweepArgs {
                 )
             })?),
         };
+        let piles = self
+            .piles
+            .map(|k| crate::reproduce::check_piles(k, "--piles"))
+            .transpose()?;
         Ok(SweepChoice {
             shapes,
             realizations: self.realizations,
             particles: self.particles,
             solver,
+            piles,
         })
     }
 }

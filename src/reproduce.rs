@@ -36,6 +36,11 @@ const SWEEP_PLANS: [(&str, &str); 4] = [
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SweepPlan {
+    /// Independent piles per shape (1 to [`MAX_PILES`]; default 1): pile k (1-based) of every
+    /// run gets its seed + 10 000·(k − 1), so pile 1 is the run a one-pile sweep makes (see
+    /// [`plan`]).
+    #[serde(default = "one_pile")]
+    pub piles: i64,
     /// One coarse run per shape; the i-th gets the preset's seed + i.
     pub shapes: Vec<ShapeSpec>,
     /// Shapes run on the decreasing branch only (the paper ran disks so).
@@ -76,8 +81,44 @@ pub struct AnnealPlan {
     pub seed_offset: u64,
 }
 
+fn one_pile() -> i64 {
+    1
+}
+
+/// The most piles per shape a sweep may run (and realizations of the fine shape): the seeds
+/// of pile k are offset by 10 000·(k − 1), and the fine runs' by up to 100 per shape within
+/// each block of 10 000, so these stay distinct.
+pub const MAX_PILES: i64 = 99;
+
+/// The seed offset between pile k and pile k + 1 of a run.
+pub const PILE_SEED_STRIDE: u64 = 10_000;
+
+/// `piles` checked against its range, for the plan's key or the `--piles` flag (`what`).
+pub fn check_piles(piles: i64, what: &str) -> Result<u32, String> {
+    if (1..=MAX_PILES).contains(&piles) {
+        Ok(piles as u32)
+    } else {
+        Err(format!(
+            "{what} = {piles} is not a number of piles (allowed: 1 to {MAX_PILES})"
+        ))
+    }
+}
+
 /// A built-in preset's sweep plan.
 pub fn sweep_plan(preset: &str) -> Result<SweepPlan, String> {
+    parse_sweep_plan(preset, sweep_plan_text(preset)?)
+}
+
+/// A sweep plan's text parsed and checked (`preset` names it in errors).
+pub fn parse_sweep_plan(preset: &str, text: &str) -> Result<SweepPlan, String> {
+    let plan: SweepPlan =
+        toml::from_str(text).map_err(|e| format!("scenes/{preset}.sweep.toml: {e}"))?;
+    check_piles(plan.piles, &format!("scenes/{preset}.sweep.toml: piles"))?;
+    Ok(plan)
+}
+
+/// A built-in preset's sweep plan as embedded.
+fn sweep_plan_text(preset: &str) -> Result<&'static str, String> {
     let (_, text) = SWEEP_PLANS
         .iter()
         .find(|(n, _)| *n == preset)
@@ -88,7 +129,7 @@ pub fn sweep_plan(preset: &str) -> Result<SweepPlan, String> {
                 names.join(", ")
             )
         })?;
-    toml::from_str(text).map_err(|e| format!("scenes/{preset}.sweep.toml: {e}"))
+    Ok(text)
 }
 
 /// The default shapes of a preset's sweep.
@@ -131,6 +172,8 @@ pub struct SweepChoice {
     pub particles: Option<i64>,
     /// Every run under this solver instead of the preset's (`Scene::use_solver`).
     pub solver: Option<SolverKind>,
+    /// Independent piles per shape instead of the plan's `piles` (`--piles`).
+    pub piles: Option<u32>,
 }
 
 impl SweepChoice {
@@ -141,6 +184,7 @@ impl SweepChoice {
             realizations,
             particles: None,
             solver: None,
+            piles: None,
         })
     }
 }
@@ -148,15 +192,42 @@ impl SweepChoice {
 /// The sweep for a preset: the coarse runs of `choice.shapes`, `choice.realizations` fine
 /// N = 14 runs, the sweep plan's other fine runs and its anneals, each with the chosen particle
 /// count and solver if given (the preset's otherwise).
+///
+/// With K piles (`choice.piles`, else the plan's `piles`), every coarse run, every other fine
+/// shape and every anneal is run K times: pile k (1-based) gets the one-pile seed +
+/// 10 000·(k − 1) and the name `<run>-p<k>` (pile 1 keeps the one-pile name, so a one-pile
+/// sweep's runs are pile 1 of a K-pile sweep of the same preset, and K = 1 plans exactly the
+/// runs it always planned); the fine N = 14 shape gets max(realizations, K) realizations.
 pub fn plan(preset: &str, choice: &SweepChoice, out: &Path) -> Result<Vec<Job>, String> {
-    let (shapes, realizations, particles) = (&choice.shapes, choice.realizations, choice.particles);
+    let (shapes, particles) = (&choice.shapes, choice.particles);
+    let sweep = sweep_plan(preset)?;
+    let piles = match choice.piles {
+        Some(k) => check_piles(i64::from(k), "--piles")?,
+        None => sweep.piles as u32,
+    };
+    if i64::from(choice.realizations) > MAX_PILES {
+        return Err(format!(
+            "--realizations {} is too many (allowed: 0 to {MAX_PILES})",
+            choice.realizations
+        ));
+    }
+    let realizations = choice.realizations.max(if piles > 1 { piles } else { 0 });
+    // Pile k of a run: its seed offset and its name.
+    let pile_seed = |k: u32| PILE_SEED_STRIDE * u64::from(k - 1);
+    let pile_name = |name: &str, k: u32| {
+        if k == 1 {
+            name.to_string()
+        } else {
+            format!("{name}-p{k}")
+        }
+    };
+    let pile_of = |k: u32| (piles > 1).then_some(k);
     let mut base = Scene::preset(preset)
         .map_err(|e| e.to_string())?
         .into_scene();
     if let Some(kind) = choice.solver {
         base.use_solver(kind);
     }
-    let sweep = sweep_plan(preset)?;
     // Each run's scene is checked once, after --particles (which names itself in the error).
     let check = |mut s: Scene, run: String| match particles {
         Some(n) => {
@@ -184,21 +255,28 @@ pub fn plan(preset: &str, choice: &SweepChoice, out: &Path) -> Result<Vec<Job>, 
                 }
             }
         }
-        let name = slug(spec);
-        jobs.push(Job {
-            dir: out.join("runs").join(&name),
-            scene: check(s, format!("run {name}"))?,
-            name,
-            role: Role::Coarse,
-        });
+        for k in 1..=piles {
+            let mut s = s.clone();
+            s.preparation.seed += pile_seed(k);
+            let name = pile_name(&slug(spec), k);
+            jobs.push(Job {
+                dir: out.join("runs").join(&name),
+                scene: check(s, format!("run {name}"))?,
+                name,
+                role: Role::Coarse,
+                pile: pile_of(k),
+            });
+        }
     }
     let fine = &sweep.fine;
     let fine_runs = (1..=realizations)
         .map(|r| (fine.shape, r, fine.seed_offset + u64::from(r)))
-        .chain(
-            (fine.also.iter().enumerate())
-                .map(|(k, spec)| (*spec, 1, fine.seed_offset + 100 * (k as u64 + 1))),
-        );
+        .chain((fine.also.iter().enumerate()).flat_map(|(k, spec)| {
+            (1..=piles).map(move |r| {
+                let offset = fine.seed_offset + 100 * (k as u64 + 1);
+                (*spec, r, offset + PILE_SEED_STRIDE * u64::from(r - 1))
+            })
+        }));
     for (spec, r, offset) in fine_runs {
         let mut s = base.clone();
         s.particles.shape = spec;
@@ -213,6 +291,7 @@ pub fn plan(preset: &str, choice: &SweepChoice, out: &Path) -> Result<Vec<Job>, 
             scene: check(s, format!("fine run {name}"))?,
             name,
             role: Role::Fine(r),
+            pile: None,
         });
     }
     let anneals = sweep
@@ -227,13 +306,18 @@ pub fn plan(preset: &str, choice: &SweepChoice, out: &Path) -> Result<Vec<Job>, 
         s.protocol.levels = Some(vec![a.gamma]);
         s.protocol.taps_per_level = a.taps;
         s.protocol.average_last = a.average_last;
-        let name = format!("{}-anneal", slug(spec));
-        jobs.push(Job {
-            dir: out.join("runs").join(&name),
-            scene: check(s, format!("anneal run {name}"))?,
-            name,
-            role: Role::Anneal,
-        });
+        for k in 1..=piles {
+            let mut s = s.clone();
+            s.preparation.seed += pile_seed(k);
+            let name = pile_name(&format!("{}-anneal", slug(spec)), k);
+            jobs.push(Job {
+                dir: out.join("runs").join(&name),
+                scene: check(s, format!("anneal run {name}"))?,
+                name,
+                role: Role::Anneal,
+                pile: pile_of(k),
+            });
+        }
     }
     Ok(jobs)
 }
@@ -475,6 +559,80 @@ mod tests {
         assert_eq!(seeds.len(), jobs.len(), "every run its own seed");
         let taps: u64 = jobs.iter().map(|j| j.scene.schedule().total_taps()).sum();
         assert_eq!(taps, 11 * 15 * 40 + 8 * 8 * 40 + 6 * 18 * 12 + 3 * 400);
+    }
+
+    /// `piles = K`: every coarse run, other fine shape and anneal K times, pile k from the
+    /// one-pile seed + 10 000·(k − 1); pile 1 is the one-pile sweep's run (same name, same
+    /// scene); every seed distinct; the fine N = 14 shape gets max(realizations, K).
+    #[test]
+    fn k_piles_per_shape_extend_the_one_pile_sweep() {
+        let one = plan(
+            "survey",
+            &SweepChoice::preset("survey", 2).unwrap(),
+            Path::new("/x"),
+        )
+        .unwrap();
+        let mut c = SweepChoice::preset("survey", 2).unwrap();
+        c.piles = Some(3);
+        let three = plan("survey", &c, Path::new("/x")).unwrap();
+        // 19 coarse × 3, N = 14 fine × 3, 4 other fine shapes × 3, 3 anneals × 3.
+        assert_eq!(three.len(), 19 * 3 + 3 + 4 * 3 + 3 * 3);
+        for j in &one {
+            let k = three.iter().find(|t| t.name == j.name).unwrap();
+            assert_eq!(k.scene, j.scene, "{}: pile 1 is the one-pile run", j.name);
+        }
+        let p3 = three.iter().find(|j| j.name == "n05-p3").unwrap();
+        let p1 = three.iter().find(|j| j.name == "n05").unwrap();
+        assert_eq!(
+            p3.scene.preparation.seed,
+            p1.scene.preparation.seed + 20_000
+        );
+        assert_eq!((p1.pile, p3.pile), (Some(1), Some(3)));
+        assert!(
+            one.iter().all(|j| j.pile.is_none()),
+            "one pile: none recorded"
+        );
+        let f = three.iter().find(|j| j.name == "n12-fine-2").unwrap();
+        assert_eq!(f.role, Role::Fine(2));
+        assert!(three.iter().any(|j| j.name == "n14-fine-3"));
+        assert!(three.iter().any(|j| j.name == "n04-anneal-p2"));
+        let seeds: std::collections::BTreeSet<u64> =
+            three.iter().map(|j| j.scene.preparation.seed).collect();
+        assert_eq!(seeds.len(), three.len(), "every run its own seed");
+        // The manifest of one pile is as it always was (no `pile` key).
+        let m = serde_json::to_string(&Manifest::of("survey", &one)).unwrap();
+        assert!(!m.contains("\"pile\""), "{m}");
+        let m = serde_json::to_string(&Manifest::of("survey", &three)).unwrap();
+        assert!(m.contains("\"pile\":3"), "{m}");
+    }
+
+    /// A bad `piles` in a plan or on the command line names the key and the allowed range.
+    #[test]
+    fn piles_out_of_range_are_refused_with_the_range() {
+        let text = sweep_plan_text("tiny").unwrap();
+        for bad in ["0", "100", "-1"] {
+            let e = parse_sweep_plan("tiny", &format!("piles = {bad}\n{text}")).unwrap_err();
+            assert!(
+                e.contains("scenes/tiny.sweep.toml: piles") && e.contains("allowed: 1 to 99"),
+                "{e}"
+            );
+        }
+        let e = parse_sweep_plan("tiny", &format!("piles = \"four\"\n{text}")).unwrap_err();
+        assert!(e.contains("piles") && e.contains("tiny.sweep.toml"), "{e}");
+        assert_eq!(
+            parse_sweep_plan("tiny", &format!("piles = 4\n{text}"))
+                .unwrap()
+                .piles,
+            4
+        );
+        let mut c = SweepChoice::preset("tiny", 1).unwrap();
+        c.piles = Some(0);
+        let e = plan("tiny", &c, Path::new("/x")).unwrap_err();
+        assert!(e.contains("--piles = 0") && e.contains("1 to 99"), "{e}");
+        let mut c = SweepChoice::preset("tiny", 100).unwrap();
+        c.piles = None;
+        let e = plan("tiny", &c, Path::new("/x")).unwrap_err();
+        assert!(e.contains("--realizations 100"), "{e}");
     }
 
     #[test]

@@ -29,6 +29,9 @@ pub struct Job {
     pub scene: ValidScene,
     pub dir: PathBuf,
     pub role: Role,
+    /// Which of the sweep's K independent piles of this run it is (1-based); `None` in a
+    /// one-pile sweep and for fine runs (whose realization is in their role).
+    pub pile: Option<u32>,
 }
 
 impl Role {
@@ -67,6 +70,10 @@ pub struct ManifestEntry {
     /// before it was recorded: then the number after "-fine-" in the name).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub realization: Option<u32>,
+    /// The run's pile (1-based) in a sweep of K > 1 independent piles per shape; absent in a
+    /// one-pile sweep (and in manifests written before piles existed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pile: Option<u32>,
 }
 
 impl Manifest {
@@ -85,6 +92,7 @@ impl Manifest {
                     Role::Fine(r) => Some(r),
                     Role::Coarse | Role::Anneal => None,
                 },
+                pile: j.pile,
             })
             .collect();
         Manifest {
@@ -113,6 +121,14 @@ impl Manifest {
         let text = serde_json::to_string_pretty(self).expect("plan serialises");
         std::fs::write(&path, format!("{text}\n"))
             .map_err(|e| format!("cannot write {}: {e}", path.display()))
+    }
+
+    /// Each run's pile (1 where the manifest records none), by run name.
+    pub fn piles(&self) -> BTreeMap<String, u32> {
+        self.runs
+            .iter()
+            .map(|r| (r.name.clone(), r.pile.unwrap_or(1)))
+            .collect()
     }
 
     /// Each run's role, by run name.
@@ -206,6 +222,7 @@ mod tests {
             taps: 10,
             particles: None,
             realization,
+            pile: None,
         };
         let m = Manifest {
             preset: "quick".into(),

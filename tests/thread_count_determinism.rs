@@ -38,6 +38,7 @@ fn jobs(root: &Path) -> Vec<Job> {
                 scene: s.check().unwrap(),
                 dir: root.join(format!("run{i}")),
                 role: polytap::sweep::Role::Coarse,
+                pile: None,
             }
         })
         .collect()

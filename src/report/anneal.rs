@@ -101,6 +101,8 @@ mod tests {
             dir: Default::default(),
             shape: ShapeKind::Polygon(4),
             role: Role::Anneal,
+            pile: 1,
+            scene: crate::scene::Scene::preset("tiny").unwrap(),
             levels: vec![],
             taps: (1..=taps)
                 .map(|t| TapRow {

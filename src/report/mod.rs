@@ -13,6 +13,7 @@ pub mod ensemble;
 pub mod figures;
 pub mod movie;
 pub mod pile;
+pub mod spread;
 pub mod summary;
 pub mod xyz;
 
@@ -20,6 +21,7 @@ use crate::protocol::schedule::Branch;
 pub use crate::rundir::levels::LevelRow;
 use crate::rundir::taps::{self, TapRow};
 use crate::rundir::{self, RunError};
+use crate::scene::ValidScene;
 use crate::shape::ShapeKind;
 use std::path::{Path, PathBuf};
 use std::sync::Once;
@@ -54,6 +56,11 @@ pub struct RunData {
     pub dir: PathBuf,
     pub shape: ShapeKind,
     pub role: Role,
+    /// Which of the sweep's independent piles of this run it is (1-based; 1 in a one-pile
+    /// sweep). Fine runs count their realizations in `role` instead.
+    pub pile: u32,
+    /// The run's resolved scene (its schedule says which taps each level averaged).
+    pub scene: ValidScene,
     pub levels: Vec<LevelRow>,
     pub taps: Vec<TapRow>,
 }
@@ -70,6 +77,18 @@ impl RunData {
             .iter()
             .filter(|l| l.n > 0)
             .min_by(|a, b| a.mean.total_cmp(&b.mean))
+    }
+
+    /// The φ of the averaged, settled, thick taps of level `level` (the taps its levels.csv
+    /// row is computed from), in tap order.
+    pub fn level_taps(&self, level: usize) -> Vec<f64> {
+        let schedule = self.scene.schedule();
+        self.taps
+            .iter()
+            .filter(|t| t.level == level && t.settled && !t.thin)
+            .filter(|t| schedule.is_averaged(schedule.locate(t.tap).1))
+            .map(|t| t.phi)
+            .collect()
     }
 
     /// Levels of one branch, in schedule order, with at least one averaged tap.
@@ -103,21 +122,23 @@ pub fn sides_key(s: ShapeKind) -> u32 {
     }
 }
 
-/// Read one run directory (its scene and levels.csv, and taps.csv for per-tap data) with the
-/// role the sweep's manifest gives it.
-pub fn load_run(dir: &Path, role: Role) -> Result<RunData, RunError> {
+/// Read one run directory (its scene and levels.csv, and taps.csv — or a committed figure
+/// set's taps.csv.gz — for per-tap data) with the role and pile the sweep's manifest gives it.
+pub fn load_run(dir: &Path, role: Role, pile: u32) -> Result<RunData, RunError> {
     let scene = rundir::read_scene(dir)?;
     let name = dir
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     let levels = rundir::levels::read(dir)?;
-    let taps = taps::read(dir)?;
+    let taps = taps::read_any(dir)?;
     Ok(RunData {
         name,
         dir: dir.to_path_buf(),
         shape: scene.shape_kind(),
         role,
+        pile,
+        scene,
         levels,
         taps,
     })
@@ -151,9 +172,10 @@ pub fn load_runs(from: &Path) -> Result<Vec<RunData>, RunError> {
     // Roles from the sweep's manifest (`from/sweep.json`). A directory of run directories
     // without one (assembled by hand) falls back to the naming `reproduce` uses:
     // `<shape>-fine-<k>` is fine realization k, anything else a coarse run.
-    let roles = crate::sweep::Manifest::read(from)
-        .map_err(RunError::Input)?
-        .map(|m| m.roles());
+    // Piles likewise: the manifest's, else `<run>-p<k>` is pile k.
+    let manifest = crate::sweep::Manifest::read(from).map_err(RunError::Input)?;
+    let roles = manifest.as_ref().map(|m| m.roles());
+    let piles = manifest.as_ref().map(|m| m.piles());
     dirs.iter()
         .map(|d| {
             let name = d
@@ -167,7 +189,14 @@ pub fn load_runs(from: &Path) -> Result<Vec<RunData>, RunError> {
                     None => Role::Coarse,
                 },
             };
-            load_run(d, role)
+            let pile = match &piles {
+                Some(p) => p.get(&name).copied().unwrap_or(1),
+                None => name
+                    .rsplit_once("-p")
+                    .and_then(|(_, k)| k.parse().ok())
+                    .unwrap_or(1),
+            };
+            load_run(d, role, pile)
         })
         .collect()
 }

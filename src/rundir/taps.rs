@@ -162,6 +162,40 @@ pub fn read(dir: &Path) -> Result<Vec<TapRow>, RunError> {
     read_file(&dir.join(TAPS_FILE))
 }
 
+/// The compressed copy of a taps.csv that a committed figure set keeps beside its run's
+/// scene.toml and levels.csv (`docs/figures/*/runs/*/`): read when there is no taps.csv.
+pub const TAPS_GZ_FILE: &str = "taps.csv.gz";
+
+/// The rows of `dir`'s taps.csv, or of its taps.csv.gz when there is no taps.csv (a committed
+/// figure set's data); none when there is neither.
+pub fn read_any(dir: &Path) -> Result<Vec<TapRow>, RunError> {
+    let plain = dir.join(TAPS_FILE);
+    let gz = dir.join(TAPS_GZ_FILE);
+    if plain.exists() || !gz.exists() {
+        return read_file(&plain);
+    }
+    let f = File::open(&gz).map_err(|e| io_failed("cannot read", &gz, e))?;
+    read_lines(BufReader::new(flate2::read::GzDecoder::new(f)), &gz)
+}
+
+/// Write `dir`'s taps.csv compressed to `dest` (a committed figure set's copy): gzip with a
+/// fixed header (no name, time 0) at the best compression, so the same taps give the same
+/// bytes. Written atomically.
+pub fn write_gz(dir: &Path, dest: &Path) -> Result<(), RunError> {
+    let src = dir.join(TAPS_FILE);
+    let text = std::fs::read(&src).map_err(|e| io_failed("cannot read", &src, e))?;
+    let mut gz = flate2::GzBuilder::new()
+        .mtime(0)
+        .write(Vec::new(), flate2::Compression::best());
+    gz.write_all(&text)
+        .and_then(|_| gz.try_finish())
+        .map_err(|e| io_failed("cannot compress", &src, e))?;
+    let bytes = gz
+        .finish()
+        .map_err(|e| io_failed("cannot compress", &src, e))?;
+    write_atomic(dest, &bytes).map_err(|e| io_failed("cannot write", dest, e))
+}
+
 /// All rows of a taps.csv file (see [`read`]).
 pub fn read_file(path: &Path) -> Result<Vec<TapRow>, RunError> {
     let f = match File::open(path) {
@@ -169,7 +203,12 @@ pub fn read_file(path: &Path) -> Result<Vec<TapRow>, RunError> {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
         Err(e) => return Err(io_failed("cannot read", path, e)),
     };
-    let mut lines = BufReader::new(f).lines();
+    read_lines(BufReader::new(f), path)
+}
+
+/// The rows of a taps.csv's text read from `r` (`path` names it in errors).
+fn read_lines(r: impl BufRead, path: &Path) -> Result<Vec<TapRow>, RunError> {
+    let mut lines = r.lines();
     let layout = match lines.next() {
         None => return Ok(Vec::new()),
         Some(h) => Layout::of(&h.map_err(|e| io_failed("cannot read", path, e))?, path)?,
