@@ -451,8 +451,8 @@ pub fn reproduce(
 pub fn write_reports(from: &Path, out: &Path, title: &str) -> Result<Vec<PathBuf>, RunError> {
     let runs = report::load_runs(from)?;
     let files = figures::write_all(&runs, &out.join("figures")).map_err(RunError::Failed)?;
-    let s = summary::summarise_runs(&runs);
-    let md = summary::to_markdown(&s, title);
+    let s = summary::summarise_runs(&runs, title, Vec::new());
+    let md = summary::to_markdown(&s);
     std::fs::write(out.join("summary.md"), md)
         .map_err(|e| RunError::Failed(format!("cannot write summary.md: {e}")))?;
     let json = serde_json::to_string_pretty(&s).expect("summary serialises");

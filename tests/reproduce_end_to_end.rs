@@ -107,7 +107,7 @@ fn reproduce_writes_every_figure_and_the_summary() {
     );
     let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
     assert!(
-        summary.contains("## The paper's claims, checked")
+        summary.contains("## The paper's claims, tested")
             && summary.contains("pentagons")
             && summary.contains("disks")
     );

@@ -33,6 +33,10 @@ use serde::Serialize;
 pub enum ErrorSource {
     /// The spread of K ≥ 2 independent piles' values (Student t, K − 1 degrees of freedom).
     BetweenPiles { piles: usize },
+    /// The spread of one value per shape over `shapes` shapes, each from its own pile: a
+    /// class's mean (e.g. N ≥ 13) with an error from independent piles that also holds the
+    /// shapes' differences (so it is no smaller than the piles' alone).
+    BetweenShapes { shapes: usize },
     /// The residual scatter of one value per shape (each its own pile) about a fitted trend,
     /// `points` values, 2 parameters.
     TrendResiduals { points: usize },
@@ -47,7 +51,9 @@ impl ErrorSource {
     pub fn decides(self) -> bool {
         matches!(
             self,
-            ErrorSource::BetweenPiles { .. } | ErrorSource::TrendResiduals { .. }
+            ErrorSource::BetweenPiles { .. }
+                | ErrorSource::BetweenShapes { .. }
+                | ErrorSource::TrendResiduals { .. }
         )
     }
 
@@ -55,6 +61,9 @@ impl ErrorSource {
     pub fn label(self) -> String {
         match self {
             ErrorSource::BetweenPiles { piles } => format!("between {piles} piles"),
+            ErrorSource::BetweenShapes { shapes } => {
+                format!("between {shapes} shapes, one pile each")
+            }
             ErrorSource::TrendResiduals { points } => {
                 format!("trend residuals, {points} shapes")
             }
@@ -129,6 +138,10 @@ impl Estimate {
 /// The estimate of a statistic from each pile's value of it (`values[k]`) and each pile's
 /// within-pile error of that value (`within[k]`): with K ≥ 2 piles, their mean with the
 /// between-pile error; with one, that pile's value with its within-pile error.
+///
+/// The between-pile error is never taken below the piles' own errors combined, √(Σ w²)/K: a
+/// few piles can agree by chance (or, for a count such as taps in a band, exactly), and the
+/// spread between piles always holds each pile's own noise.
 pub fn across_piles(values: &[f64], within: &[f64]) -> Estimate {
     let k = values.len();
     let within_mean = (within.iter().map(|w| w * w).sum::<f64>()).sqrt() / k.max(1) as f64;
@@ -147,9 +160,14 @@ pub fn across_piles(values: &[f64], within: &[f64]) -> Estimate {
             let mean = values.iter().sum::<f64>() / kf;
             let var = values.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / (kf - 1.0);
             let sd = var.sqrt();
+            let se = (sd / kf.sqrt()).max(if within_mean.is_nan() {
+                0.0
+            } else {
+                within_mean
+            });
             Estimate {
                 value: mean,
-                se: sd / kf.sqrt(),
+                se,
                 df: kf - 1.0,
                 source: ErrorSource::BetweenPiles { piles: k },
                 within: within_mean,

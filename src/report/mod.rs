@@ -9,6 +9,8 @@
 #![allow(clippy::float_arithmetic)]
 
 pub mod anneal;
+pub mod claims;
+pub mod curves;
 pub mod ensemble;
 pub mod figures;
 pub mod movie;
