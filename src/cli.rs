@@ -59,7 +59,9 @@ enum Command {
     /// Regenerate the paper's figures from scratch: one run per shape (and the N = 14 fine
     /// runs of Fig. 4), in parallel, then figures and summary. Re-run to resume.
     Reproduce(ReproduceArgs),
-    /// Draw the paper's figures and the summary from existing run directories.
+    /// Draw the paper's figures and the summary from existing run directories (a reproduce
+    /// output, a directory of run directories, or a committed figure set such as
+    /// docs/figures/survey, whose data regenerate its CSVs and summary byte for byte).
     Figures {
         /// A reproduce output directory, or a directory of run directories.
         #[arg(long)]
@@ -67,6 +69,11 @@ enum Command {
         /// Where to write figures/ and summary.md (default: the --from directory).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Also copy the data the figures are computed from into --out (sweep.json; per run
+        /// scene.toml, levels.csv and taps.csv as taps.csv.gz), so --out is a figure set that
+        /// regenerates itself.
+        #[arg(long)]
+        with_data: bool,
     },
     /// The speed/accuracy table: scalar × time step × iterations, cost and error per cell.
     Tradeoff(TradeoffArgs),
@@ -435,9 +442,21 @@ pub fn main() -> i32 {
         Command::Scene { command } => scene_command(command),
         Command::Golden(args) => golden_command(args),
         Command::Reproduce(args) => reproduce_command(args),
-        Command::Figures { from, out } => {
+        Command::Figures {
+            from,
+            out,
+            with_data,
+        } => {
             let out = out.unwrap_or_else(|| from.clone());
-            match crate::reproduce::write_reports(&from, &out, "polytap figures: summary") {
+            if with_data {
+                if let Err(e) = crate::reproduce::export_data(&from, &out) {
+                    return match e {
+                        RunError::Input(m) => fail(EXIT_USAGE, m),
+                        RunError::Failed(m) => fail(EXIT_FAILED, m),
+                    };
+                }
+            }
+            match crate::reproduce::write_reports(&from, &out) {
                 Ok(files) => {
                     say!(
                         "wrote {} figure files into {} and the summary into {}",

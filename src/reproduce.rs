@@ -340,6 +340,16 @@ pub fn check_existing(preset: &str, jobs: &[Job], out: &Path) -> Result<(), Stri
                 old.preset
             ));
         }
+        // Runs of another engine are not this engine's results (a finished one would be taken
+        // as done). A manifest written before the engine was recorded cannot say: its
+        // finished runs are taken as this engine's, as they always were.
+        let engine = crate::report::fingerprint::engine();
+        if let Some(e) = old.engine.as_ref().filter(|e| **e != engine) {
+            return Err(format!(
+                "{} holds runs of another engine (golden digest {e}; this one's is {engine}): {remedy}",
+                out.display()
+            ));
+        }
         let count = jobs.first().map(|j| j.scene.particles.count);
         if let Some(n) = old
             .runs
@@ -439,19 +449,123 @@ pub fn reproduce(
     if interrupted {
         return Ok(ReproduceEnd::Interrupted);
     }
-    let figures = write_reports(
-        out,
-        out,
-        &format!("polytap reproduce --preset {preset}: summary"),
-    )?;
+    let figures = write_reports(out, out)?;
     Ok(ReproduceEnd::Done { figures })
 }
 
+/// The summary's title and provenance lines for the runs under `from`, from its sweep.json:
+/// the same whichever command writes them (`reproduce`, `figures`, `collect`), so a summary
+/// regenerated from the same data is the same bytes.
+pub fn provenance(
+    from: &Path,
+    runs: &[report::RunData],
+) -> Result<(String, Vec<(String, String)>), RunError> {
+    let manifest = Manifest::read(from).map_err(RunError::Input)?;
+    let solver = runs
+        .first()
+        .map(|r| r.scene.solver.solver_kind().name())
+        .unwrap_or("?");
+    let taps: usize = runs.iter().map(|r| r.taps.len()).sum();
+    let plan = report::fingerprint::plan(runs);
+    Ok(match manifest {
+        Some(m) => {
+            let k = m.pile_count();
+            let piles = if k == 1 {
+                "1 pile".to_string()
+            } else {
+                format!("{k} piles")
+            };
+            (
+                format!(
+                    "polytap summary: the {} preset, {solver} solver, {piles} per shape",
+                    m.preset
+                ),
+                vec![
+                    (
+                        "sweep".into(),
+                        format!(
+                            "`scenes/{p}.toml` and `scenes/{p}.sweep.toml`{}: {} runs, {taps} taps",
+                            if m.solver.is_some() {
+                                format!(" with `--solver {solver}`")
+                            } else {
+                                String::new()
+                            },
+                            runs.len(),
+                            p = m.preset
+                        ),
+                    ),
+                    (
+                        "engine".into(),
+                        match &m.engine {
+                            Some(e) => format!(
+                                "golden digest `{e}` (`report::fingerprint::engine`: the golden hashes of the engine that ran the sweep, as sweep.json records it)"
+                            ),
+                            None => {
+                                "not recorded (sweep.json written before the engine was recorded)"
+                                    .into()
+                            }
+                        },
+                    ),
+                    (
+                        "plan".into(),
+                        format!("digest `{plan}` (every run's name and config hash)"),
+                    ),
+                ],
+            )
+        }
+        None => (
+            format!("polytap summary: {} runs without a sweep plan", runs.len()),
+            vec![(
+                "plan".into(),
+                format!("digest `{plan}` (every run's name and config hash)"),
+            )],
+        ),
+    })
+}
+
+/// Copy what the figures and summary are computed from into `out` (a figure set to commit):
+/// `sweep.json`, and per run `runs/<name>/` with its scene.toml, levels.csv and taps.csv
+/// compressed as taps.csv.gz (a committed set's own taps.csv.gz is copied as it is). Nothing
+/// else of a run directory (checkpoints, run.json with its wall times) is needed to
+/// regenerate them: `polytap figures --from OUT` reads exactly these.
+pub fn export_data(from: &Path, out: &Path) -> Result<usize, RunError> {
+    let runs = report::load_runs(from)?;
+    let failed = |what: &str, p: &Path, e: std::io::Error| {
+        RunError::Failed(format!("cannot {what} {}: {e}", p.display()))
+    };
+    if std::fs::canonicalize(from).ok() == std::fs::canonicalize(out).ok() {
+        return Ok(runs.len());
+    }
+    let m = from.join(crate::sweep::MANIFEST_FILE);
+    if m.exists() {
+        std::fs::create_dir_all(out).map_err(|e| failed("create", out, e))?;
+        std::fs::copy(&m, out.join(crate::sweep::MANIFEST_FILE))
+            .map_err(|e| failed("copy", &m, e))?;
+    }
+    for r in &runs {
+        let dest = out.join("runs").join(&r.name);
+        std::fs::create_dir_all(&dest).map_err(|e| failed("create", &dest, e))?;
+        for f in [crate::rundir::SCENE_FILE, crate::rundir::LEVELS_FILE] {
+            std::fs::copy(r.dir.join(f), dest.join(f))
+                .map_err(|e| failed("copy", &r.dir.join(f), e))?;
+        }
+        let gz = crate::rundir::taps::TAPS_GZ_FILE;
+        if r.dir.join(crate::rundir::TAPS_FILE).exists() {
+            crate::rundir::taps::write_gz(&r.dir, &dest.join(gz))?;
+        } else {
+            std::fs::copy(r.dir.join(gz), dest.join(gz))
+                .map_err(|e| failed("copy", &r.dir.join(gz), e))?;
+        }
+    }
+    Ok(runs.len())
+}
+
 /// Figures (into `out/figures`) and summary (into `out`) from the runs under `from`.
-pub fn write_reports(from: &Path, out: &Path, title: &str) -> Result<Vec<PathBuf>, RunError> {
+pub fn write_reports(from: &Path, out: &Path) -> Result<Vec<PathBuf>, RunError> {
     let runs = report::load_runs(from)?;
     let files = figures::write_all(&runs, &out.join("figures")).map_err(RunError::Failed)?;
-    let s = summary::summarise_runs(&runs, title, Vec::new());
+    let (title, prov) = provenance(from, &runs)?;
+    let s = summary::summarise_runs(&runs, &title, prov);
     let md = summary::to_markdown(&s);
     std::fs::write(out.join("summary.md"), md)
         .map_err(|e| RunError::Failed(format!("cannot write summary.md: {e}")))?;

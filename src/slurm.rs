@@ -336,15 +336,7 @@ pub fn collect(out: &Path, resubmit: bool) -> Result<Collected, RunError> {
         }
         return Ok(Collected::Unfinished { tasks: unfinished });
     }
-    let preset = crate::sweep::Manifest::read(out)
-        .ok()
-        .flatten()
-        .map_or_else(|| "?".into(), |m| m.preset);
-    let files = reproduce::write_reports(
-        out,
-        out,
-        &format!("polytap sweep --preset {preset}: summary"),
-    )?;
+    let files = reproduce::write_reports(out, out)?;
     say!(
         "all {} runs done: figures in {}, summary in {}",
         lines.len(),

@@ -52,6 +52,13 @@ pub const MANIFEST_FILE: &str = "sweep.json";
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Manifest {
     pub preset: String,
+    /// The contact solver every run uses, when it is not the preset's (`--solver`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub solver: Option<String>,
+    /// The engine that planned and ran the sweep: the digest of its golden hashes
+    /// (`report::fingerprint::engine`). Absent in manifests written before it was recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub engine: Option<String>,
     pub runs: Vec<ManifestEntry>,
 }
 
@@ -95,10 +102,30 @@ impl Manifest {
                 pile: j.pile,
             })
             .collect();
+        let preset_solver = crate::scene::Scene::preset(preset)
+            .ok()
+            .map(|s| s.solver.solver_kind());
+        let solver = jobs
+            .first()
+            .map(|j| j.scene.solver.solver_kind())
+            .filter(|k| Some(*k) != preset_solver)
+            .map(|k| k.name().to_string());
         Manifest {
             preset: preset.into(),
+            solver,
+            engine: Some(crate::report::fingerprint::engine()),
             runs,
         }
+    }
+
+    /// Piles per shape of the coarse runs (the most recorded; 1 when none is).
+    pub fn pile_count(&self) -> u32 {
+        self.runs
+            .iter()
+            .filter(|r| r.role == "coarse")
+            .filter_map(|r| r.pile)
+            .max()
+            .unwrap_or(1)
     }
 
     /// The manifest in `dir` (`None` if there is none; an unreadable one is an error).
@@ -226,6 +253,8 @@ mod tests {
         };
         let m = Manifest {
             preset: "quick".into(),
+            solver: None,
+            engine: None,
             runs: vec![
                 entry("n05", "coarse", None),
                 entry("x-fine-9", "coarse", None),

@@ -117,6 +117,74 @@ fn reproduce_writes_every_figure_and_the_summary() {
     assert!(json["claims"].as_array().unwrap().len() >= 8);
 }
 
+/// `--piles 2`: every coarse run twice (pile 2 from the seed + 10 000, named `-p2`), the
+/// manifest recording each pile; the figures' curves are the piles' mean with the error
+/// between them (a `piles` column), and the summary's errors come from the two piles.
+#[test]
+fn reproduce_with_two_piles_per_shape_shows_errors_between_piles() {
+    let out = scratch("piles");
+    let o = bin()
+        .args([
+            "reproduce",
+            "--preset",
+            "tiny",
+            "--shapes",
+            "5",
+            "--realizations",
+            "0",
+            "--piles",
+            "2",
+        ])
+        .args(["--jobs", "2", "--quiet", "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("sweep.json")).unwrap()).unwrap();
+    let runs = m["runs"].as_array().unwrap();
+    let seed = |name: &str| {
+        runs.iter().find(|r| r["name"] == name).unwrap()["seed"]
+            .as_u64()
+            .unwrap()
+    };
+    assert_eq!(seed("n05-p2"), seed("n05") + 10_000);
+    assert_eq!(
+        runs.iter().find(|r| r["name"] == "n05-p2").unwrap()["pile"],
+        2
+    );
+    let level_means = |run: &str| -> Vec<f64> {
+        std::fs::read_to_string(out.join("runs").join(run).join("levels.csv"))
+            .unwrap()
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').nth(4).unwrap().parse().unwrap())
+            .collect()
+    };
+    let (a, b) = (level_means("n05"), level_means("n05-p2"));
+    let fig1 = std::fs::read_to_string(out.join("figures/fig1.csv")).unwrap();
+    assert!(fig1.lines().next().unwrap().ends_with(",piles"), "{fig1}");
+    let rows: Vec<Vec<&str>> = fig1
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), a.len());
+    for (i, r) in rows.iter().enumerate() {
+        assert_eq!(r[0], "n05 ×2");
+        assert_eq!(r[10], "2");
+        let mean: f64 = r[5].parse().unwrap();
+        assert!((mean - 0.5 * (a[i] + b[i])).abs() < 1e-9, "{r:?}");
+        // The error between two piles: |a − b|/2 (at least the piles' own errors combined).
+        let sem: f64 = r[6].parse().unwrap();
+        assert!(sem >= 0.5 * (a[i] - b[i]).abs() - 1e-9, "{r:?}");
+    }
+    let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(
+        summary.contains("2 piles per shape") && summary.contains("| pentagons | 2 |"),
+        "{summary}"
+    );
+}
+
 fn taps_rows(out: &Path, run: &str) -> usize {
     std::fs::read_to_string(out.join("runs").join(run).join("taps.csv"))
         .map(|s| s.lines().count().saturating_sub(1))

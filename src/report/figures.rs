@@ -15,7 +15,7 @@
 //!
 //! Only shapes present in the data are drawn; a figure with nothing to show says so in place.
 
-use super::{LevelRow, Role, RunData, register_font, sides_key};
+use super::{LevelRow, Role, RunData, register_font};
 use crate::protocol::schedule::Branch;
 use crate::shape::ShapeKind;
 use plotters::coord::Shift;
@@ -74,65 +74,164 @@ macro_rules! save_both {
     }};
 }
 
+/// The runs each figure shows: the coarse runs (one per shape; an ensemble of K > 1 piles as
+/// one run of its mean curve, see [`ensemble_run`]) and Fig. 4's N = 14 fine runs.
+struct Sets {
+    coarse: Vec<RunData>,
+    fine: Vec<RunData>,
+    /// Piles per shape (the most of any shape).
+    piles: usize,
+}
+
+impl Sets {
+    fn of(runs: &[RunData]) -> Sets {
+        let groups = super::curves::group(runs, super::curves::Kind::Coarse);
+        let piles = groups.iter().map(Vec::len).max().unwrap_or(1);
+        let coarse = groups.iter().map(|g| ensemble_run(g)).collect();
+        // Fig. 4 is N = 14's; fine runs of other shapes (a preset's transition onset) are the
+        // summary's.
+        let fine = runs
+            .iter()
+            .filter(|r| matches!(r.role, Role::Fine(_)) && r.shape == ShapeKind::Polygon(14))
+            .cloned()
+            .collect();
+        Sets {
+            coarse,
+            fine,
+            piles,
+        }
+    }
+    fn coarse(&self, f: impl Fn(ShapeKind) -> bool) -> Vec<&RunData> {
+        self.coarse.iter().filter(|r| f(r.shape)).collect()
+    }
+    fn fig1(&self) -> Vec<&RunData> {
+        self.coarse(|s| matches!(s, ShapeKind::Polygon(3..=9) | ShapeKind::Disk))
+    }
+    fn fig3(&self) -> Vec<&RunData> {
+        self.coarse(|s| matches!(s, ShapeKind::Polygon(9..=20) | ShapeKind::Disk))
+    }
+    fn fig4(&self) -> (Vec<&RunData>, Option<&RunData>) {
+        (
+            self.fine.iter().collect(),
+            self.coarse
+                .iter()
+                .find(|r| r.shape == ShapeKind::Polygon(14)),
+        )
+    }
+}
+
+/// One shape's K piles as one run of their mean curve: per level (measured in every pile) the
+/// mean of the piles' means, `sem` and `sem_corr` the error between piles (never below the
+/// piles' own SEMs combined, `ensemble::across_piles`), Δφ and the stress the piles' means;
+/// named `<pile 1> ×K`. One pile is itself.
+pub fn ensemble_run(piles: &[&RunData]) -> RunData {
+    let first = piles[0].clone();
+    if piles.len() == 1 {
+        return first;
+    }
+    let mean = |f: &dyn Fn(&LevelRow) -> f64, rows: &[&LevelRow]| {
+        rows.iter().map(|r| f(r)).sum::<f64>() / rows.len() as f64
+    };
+    let levels = first
+        .levels
+        .iter()
+        .filter_map(|l| {
+            let rows: Vec<&LevelRow> = piles
+                .iter()
+                .map(|r| r.levels.iter().find(|x| x.level == l.level && x.n > 0))
+                .collect::<Option<_>>()?;
+            let est = |v: &dyn Fn(&LevelRow) -> f64, w: &dyn Fn(&LevelRow) -> f64| {
+                let (v, w): (Vec<f64>, Vec<f64>) = rows.iter().map(|r| (v(r), w(r))).unzip();
+                super::ensemble::across_piles(&v, &w)
+            };
+            let phi = est(&|r| r.mean, &|r| r.sem_corr);
+            let area = est(&|r| r.mean_area, &|r| r.sem_area);
+            let stress = rows
+                .iter()
+                .map(|r| r.stress)
+                .collect::<Option<Vec<_>>>()
+                .map(|st| {
+                    let pressure: Vec<f64> = st.iter().map(|s| s.pressure).collect();
+                    let sems: Vec<f64> = st.iter().map(|s| s.sem_pressure).collect();
+                    let m = |f: fn(&crate::rundir::levels::LevelStress) -> f64| {
+                        st.iter().map(f).sum::<f64>() / st.len() as f64
+                    };
+                    crate::rundir::levels::LevelStress {
+                        xx: m(|s| s.xx),
+                        xy: m(|s| s.xy),
+                        yy: m(|s| s.yy),
+                        pressure: m(|s| s.pressure),
+                        std_pressure: m(|s| s.std_pressure),
+                        sem_pressure: super::ensemble::across_piles(&pressure, &sems).se,
+                    }
+                });
+            Some(LevelRow {
+                n: rows.iter().map(|r| r.n).min().unwrap_or(0),
+                mean: phi.value,
+                std: mean(&|r| r.std, &rows),
+                sem: phi.se,
+                mean_area: area.value,
+                std_area: mean(&|r| r.std_area, &rows),
+                sem_area: area.se,
+                unsettled: rows.iter().map(|r| r.unsettled).sum(),
+                tau: None,
+                sem_corr: phi.se,
+                thin: rows.iter().map(|r| r.thin).sum(),
+                stress,
+                ..l.clone()
+            })
+        })
+        .collect();
+    RunData {
+        name: format!("{} ×{}", first.name, piles.len()),
+        levels,
+        ..first
+    }
+}
+
+/// The CSV behind each figure (name, text), as [`write_all`] writes them.
+pub fn csvs(runs: &[RunData]) -> Vec<(String, String)> {
+    let sets = Sets::of(runs);
+    let k = sets.piles;
+    let (fine, c14) = sets.fig4();
+    let mut f4 = fine;
+    f4.extend(c14);
+    vec![
+        ("fig1".into(), curves_csv(&sets.fig1(), k)),
+        (
+            "fig2".into(),
+            fig2_csv(&phi_min_table(&sets.coarse(|_| true))),
+        ),
+        ("fig3".into(), curves_csv(&sets.fig3(), k)),
+        ("fig4".into(), curves_csv(&f4, k)),
+        ("fig5".into(), fluctuations_csv(&sets.coarse(|_| true))),
+        ("fig6".into(), stress_csv(&sets.coarse(|_| true))),
+    ]
+}
+
 /// Every figure into `out` (fig1.svg, fig1.png, fig1.csv, …); the files written.
 pub fn write_all(runs: &[RunData], out: &Path) -> Result<Vec<PathBuf>, String> {
     register_font();
     std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
-    let coarse: Vec<&RunData> = {
-        let mut v: Vec<&RunData> = runs.iter().filter(|r| r.role == Role::Coarse).collect();
-        v.sort_by_key(|r| sides_key(r.shape));
-        v
-    };
-    // Fig. 4 is N = 14's; fine runs of other shapes (a preset's transition onset) are the
-    // summary's.
-    let fine: Vec<&RunData> = runs
-        .iter()
-        .filter(|r| matches!(r.role, Role::Fine(_)) && r.shape == ShapeKind::Polygon(14))
-        .collect();
     let mut files = Vec::new();
-    let mut out_csv = |name: &str, text: String| -> R {
+    for (name, text) in csvs(runs) {
         let p = out.join(format!("{name}.csv"));
         std::fs::write(&p, text).map_err(|e| format!("cannot write {}: {e}", p.display()))?;
         files.push(p);
-        Ok(())
-    };
-
-    let fig1: Vec<&RunData> = coarse
-        .iter()
-        .copied()
-        .filter(|r| matches!(r.shape, ShapeKind::Polygon(3..=9) | ShapeKind::Disk))
-        .collect();
-    out_csv("fig1", curves_csv(&fig1))?;
-    save_both!(out.join("fig1"), (1400, 1000), draw_fig1, &fig1);
-
-    let fig2 = phi_min_table(&coarse);
-    out_csv("fig2", fig2_csv(&fig2))?;
-    save_both!(out.join("fig2"), (1100, 800), draw_fig2, &fig2);
-
-    let fig3: Vec<&RunData> = coarse
-        .iter()
-        .copied()
-        .filter(|r| matches!(r.shape, ShapeKind::Polygon(9..=20) | ShapeKind::Disk))
-        .collect();
-    out_csv("fig3", curves_csv(&fig3))?;
-    save_both!(out.join("fig3"), (1600, 1200), draw_fig3, &fig3);
-
-    let coarse14: Option<&RunData> = coarse
-        .iter()
-        .copied()
-        .find(|r| r.shape == ShapeKind::Polygon(14));
-    let fig4 = (fine.clone(), coarse14);
-    let mut f4: Vec<&RunData> = fine.clone();
-    f4.extend(coarse14);
-    out_csv("fig4", curves_csv(&f4))?;
-    save_both!(out.join("fig4"), (1500, 700), draw_fig4, &fig4);
-
-    out_csv("fig5", fluctuations_csv(&coarse))?;
+    }
+    let sets = Sets::of(runs);
+    let coarse = sets.coarse(|_| true);
+    save_both!(out.join("fig1"), (1400, 1000), draw_fig1, &sets.fig1());
+    save_both!(
+        out.join("fig2"),
+        (1100, 800),
+        draw_fig2,
+        &phi_min_table(&coarse)
+    );
+    save_both!(out.join("fig3"), (1600, 1200), draw_fig3, &sets.fig3());
+    save_both!(out.join("fig4"), (1500, 700), draw_fig4, &sets.fig4());
     save_both!(out.join("fig5"), (1600, 1200), draw_fig5, &coarse);
-
-    out_csv("fig6", stress_csv(&coarse))?;
     save_both!(out.join("fig6"), (1600, 1200), draw_fig6, &coarse);
-
     for i in 1..=6 {
         files.push(out.join(format!("fig{i}.svg")));
         files.push(out.join(format!("fig{i}.png")));
@@ -140,13 +239,21 @@ pub fn write_all(runs: &[RunData], out: &Path) -> Result<Vec<PathBuf>, String> {
     Ok(files)
 }
 
-fn curves_csv(runs: &[&RunData]) -> String {
+/// The levels of `runs`; with K > 1 piles per shape a last column `piles` (and `sem_phi`,
+/// `sem_phi_area` the errors between piles).
+fn curves_csv(runs: &[&RunData], piles: usize) -> String {
     let mut s = String::from(
-        "run,shape,branch,gamma,n,mean_phi,sem_phi,std_phi,mean_phi_area,sem_phi_area\n",
+        "run,shape,branch,gamma,n,mean_phi,sem_phi,std_phi,mean_phi_area,sem_phi_area",
     );
+    s.push_str(if piles > 1 { ",piles\n" } else { "\n" });
     for r in runs {
+        let k = r
+            .name
+            .rsplit_once(" ×")
+            .and_then(|(_, k)| k.parse::<usize>().ok())
+            .unwrap_or(1);
         for l in &r.levels {
-            let _ = writeln!(
+            let _ = write!(
                 s,
                 "{},{},{},{:.4},{},{:.10},{:.10},{:.10},{:.10},{:.10}",
                 r.name,
@@ -160,6 +267,11 @@ fn curves_csv(runs: &[&RunData]) -> String {
                 l.mean_area,
                 l.sem_area
             );
+            s.push_str(&if piles > 1 {
+                format!(",{k}\n")
+            } else {
+                "\n".into()
+            });
         }
     }
     s

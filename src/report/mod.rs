@@ -13,6 +13,7 @@ pub mod claims;
 pub mod curves;
 pub mod ensemble;
 pub mod figures;
+pub mod fingerprint;
 pub mod movie;
 pub mod pile;
 pub mod spread;

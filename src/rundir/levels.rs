@@ -139,6 +139,13 @@ impl Levels {
 
     /// Write levels.csv with the first `completed` levels.
     pub fn write(&self, dir: &Path, schedule: &Schedule, completed: usize) -> Result<(), RunError> {
+        let out = self.text(schedule, completed);
+        let path = dir.join(LEVELS_FILE);
+        write_atomic(&path, out.as_bytes()).map_err(|e| io_failed("cannot write", &path, e))
+    }
+
+    /// levels.csv's text with the first `completed` levels.
+    pub fn text(&self, schedule: &Schedule, completed: usize) -> String {
         let mut out = format!("{LEVELS_HEADER}\n");
         for (i, acc) in self.acc.iter().enumerate().take(completed) {
             let l = schedule.levels[i];
@@ -167,8 +174,7 @@ impl Levels {
                 p.sem_corr
             ));
         }
-        let path = dir.join(LEVELS_FILE);
-        write_atomic(&path, out.as_bytes()).map_err(|e| io_failed("cannot write", &path, e))
+        out
     }
 }
 
