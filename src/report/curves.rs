@@ -346,7 +346,11 @@ pub(crate) mod tests {
             (e.pile_sd - 0.03f64.hypot(0.0) / 2f64.sqrt()).abs() < 1e-12,
             "{e:?}"
         );
-        assert!(e.source.decides() && (e.within - 0.001 * 2f64.sqrt() / 2f64.sqrt()).abs() < 1e-12);
+        assert!(
+            e.source == ensemble::ErrorSource::BetweenPiles { piles: 2 }
+                && !e.source.decides()
+                && (e.within - 0.001 * 2f64.sqrt() / 2f64.sqrt()).abs() < 1e-12
+        );
         assert!(prior > 0.0);
         assert_eq!(c.spacing(&c.branch(d)), 2.0);
     }

@@ -27,6 +27,11 @@
 use crate::rng::Pcg32;
 use serde::Serialize;
 
+/// The fewest independent piles whose spread decides a claim (issue 34: K ≥ 4 where a claim
+/// compares levels or shapes — here every claim does): with 2 or 3 the spread itself is too
+/// poorly known (1–2 degrees of freedom), so a verdict waits, with the piles it would need.
+pub const MIN_PILES: usize = 4;
+
 /// Where an estimate's error comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
@@ -47,14 +52,16 @@ pub enum ErrorSource {
 }
 
 impl ErrorSource {
-    /// Whether an error of this kind may decide a verdict.
+    /// Whether an error of this kind may decide a verdict: a spread between at least
+    /// [`MIN_PILES`] piles (or shapes), or trend residuals.
     pub fn decides(self) -> bool {
-        matches!(
-            self,
-            ErrorSource::BetweenPiles { .. }
-                | ErrorSource::BetweenShapes { .. }
-                | ErrorSource::TrendResiduals { .. }
-        )
+        match self {
+            ErrorSource::BetweenPiles { piles: k } | ErrorSource::BetweenShapes { shapes: k } => {
+                k >= MIN_PILES
+            }
+            ErrorSource::TrendResiduals { .. } => true,
+            ErrorSource::WithinPile | ErrorSource::Resolution => false,
+        }
     }
 
     /// A short label for tables.
@@ -710,7 +717,7 @@ pub(crate) mod tests {
         let e = across_piles(&[0.8], &[0.002]);
         assert_eq!(e.source, ErrorSource::WithinPile);
         assert!(!e.source.decides() && e.se == 0.002 && e.pile_sd.is_nan());
-        let b = across_piles(&[0.8, 0.81, 0.79], &[0.002; 3]);
+        let b = across_piles(&[0.8, 0.81, 0.79, 0.805], &[0.002; 4]);
         let d = difference(&b, &e);
         assert_eq!(
             d.source,
@@ -718,6 +725,9 @@ pub(crate) mod tests {
             "a difference with one pile's value"
         );
         let d = difference(&b, &b);
-        assert!(d.source.decides() && d.df > 1.9 && d.df <= 4.0, "{d:?}");
+        assert!(d.source.decides() && d.df > 2.9 && d.df <= 6.0, "{d:?}");
+        // Three piles' spread is measured but does not decide (K ≥ 4).
+        let three = across_piles(&[0.8, 0.81, 0.79], &[0.002; 3]);
+        assert!(three.pile_sd.is_finite() && !three.source.decides());
     }
 }

@@ -620,13 +620,14 @@ fn row_13_single_taps_in_the_band() {
             band_curve(13, 1, 10),
             band_curve(14, 1, 8),
             band_curve(15, 1, 12),
+            band_curve(16, 1, 9),
         ],
         &[],
     );
     assert!(
         matches!(
             cl.comparisons[0].estimate.source,
-            ErrorSource::BetweenShapes { shapes: 3 }
+            ErrorSource::BetweenShapes { shapes: 4 }
         ),
         "{:?}",
         cl.comparisons[0].estimate

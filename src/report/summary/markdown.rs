@@ -74,7 +74,7 @@ pub fn to_markdown(s: &Summary) -> String {
     }
     let _ = write!(
         m,
-        "Every number below is computed from the run directories this summary was made from (`polytap figures --from DIR` regenerates it byte for byte). A pile is one sample of a history-dependent system: a level's error comes from the spread between independent piles (K = {} per shape here). With one pile per shape (K = 1) the error shown is that pile's own τ-corrected SEM, std·√(2τ/n), marked †: it is reported, and it never decides a claim. Each claim is tested at {:.0} % confidence (Student t on the piles' degrees of freedom; a failing comparison Bonferroni-corrected over the claim's comparisons and any candidates it was selected from). Margins are (statistic − threshold)/error, positive on the claim's side.\n\n",
+        "Every number below is computed from the run directories this summary was made from (`polytap figures --from DIR` regenerates it byte for byte). A pile is one sample of a history-dependent system: a level's error comes from the spread between independent piles (K = {} per shape here), and decides a claim only with K ≥ 4. With one pile per shape (K = 1) the error shown is that pile's own τ-corrected SEM, std·√(2τ/n), marked †: it is reported, and it never decides a claim. Each claim is tested at {:.0} % confidence (Student t on the piles' degrees of freedom; a failing comparison Bonferroni-corrected over the claim's comparisons and any candidates it was selected from). Margins are (statistic − threshold)/error, positive on the claim's side.\n\n",
         s.piles,
         100.0 * CONFIDENCE
     );
