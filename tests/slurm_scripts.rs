@@ -160,3 +160,53 @@ fn bad_slurm_options_exit_2() {
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
 }
+
+/// `--piles K` reaches the array: K tasks per coarse run and fine shape (pile k named `-p<k>`, its scene's
+/// seed 10 000·(k − 1) above pile 1's), recorded in the sweep's manifest for `collect`.
+#[test]
+fn the_array_carries_k_piles_per_shape() {
+    let out = scratch("piles");
+    let o = bin()
+        .args([
+            "slurm",
+            "--preset",
+            "tiny",
+            "--shapes",
+            "4",
+            "--realizations",
+            "0",
+        ])
+        .args(["--piles", "3", "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let tasks = std::fs::read_to_string(out.join("slurm/tasks.tsv")).unwrap();
+    let names: Vec<&str> = tasks
+        .lines()
+        .map(|l| l.split('\t').nth(1).unwrap())
+        .collect();
+    // The fine N = 14 shape: max(--realizations, K) realizations.
+    assert_eq!(
+        names,
+        [
+            "n04",
+            "n04-p2",
+            "n04-p3",
+            "n14-fine-1",
+            "n14-fine-2",
+            "n14-fine-3"
+        ],
+        "{tasks}"
+    );
+    let seed = |name: &str| -> u64 {
+        let t = std::fs::read_to_string(out.join(format!("slurm/scenes/{name}.toml"))).unwrap();
+        let line = t
+            .lines()
+            .find(|l| l.trim_start().starts_with("seed"))
+            .unwrap();
+        line.split('=').nth(1).unwrap().trim().parse().unwrap()
+    };
+    assert_eq!(seed("n04-p3"), seed("n04") + 20_000);
+    let m = std::fs::read_to_string(out.join("sweep.json")).unwrap();
+    assert!(m.contains("\"pile\": 3"), "{m}");
+}

@@ -8,6 +8,11 @@ use crate::report::claims::{Claim, MAX_PILES_STATED, Verdict};
 use crate::report::ensemble::{CONFIDENCE, ErrorSource, Estimate};
 use std::fmt::Write as _;
 
+/// A table cell's text: a `|` inside it (an absolute value, |D|) escaped for Markdown.
+fn cell(s: &str) -> String {
+    s.replace('|', "\\|")
+}
+
 /// `value ± error` with the error's source when it is not between piles.
 fn est(e: &Estimate) -> String {
     match e.source {
@@ -175,14 +180,15 @@ pub fn to_markdown(s: &Summary) -> String {
         };
         let _ = writeln!(
             m,
-            "| {} | {} | {} | {} | {cmp} | {margin} | **{}** | {} | {} |",
+            "| {} | {} | {} | {} | {} | {margin} | **{}** | {} | {} |",
             c.row,
-            c.claim,
-            c.null,
-            c.test,
+            cell(&c.claim),
+            cell(&c.null),
+            cell(&c.test),
+            cell(&cmp),
             c.verdict.label(),
-            decides(c),
-            c.evidence
+            cell(&decides(c)),
+            cell(&c.evidence)
         );
     }
     m
