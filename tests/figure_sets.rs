@@ -20,7 +20,7 @@ use polytap::sweep::{Manifest, Role};
 use std::path::{Path, PathBuf};
 
 /// The committed sets, by directory name (a set added under docs/figures must be listed).
-const SETS: [&str; 1] = ["quick"];
+const SETS: [&str; 2] = ["quick", "survey"];
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/figures")
@@ -143,5 +143,54 @@ fn every_committed_set_was_made_by_todays_engine_and_plan() {
                 m.preset
             );
         }
+    }
+}
+
+/// docs/survey.md's table of the two surveys' difference (2.x − soft step, decreasing branch,
+/// per Γ: mean over shapes ± the error between shapes, their sd, how many are positive, t) is
+/// the committed data's: each row is recomputed from the two sets' fig1.csv and fig3.csv.
+#[test]
+fn the_survey_pages_solver_table_is_the_committed_datas() {
+    let load = |set: &str| -> std::collections::BTreeMap<(String, String), f64> {
+        let mut out = std::collections::BTreeMap::new();
+        for f in ["fig1", "fig3"] {
+            let text = read(&root().join(set).join("figures").join(format!("{f}.csv")));
+            let mut lines = text.lines();
+            let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+            let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+            for l in lines {
+                let v: Vec<&str> = l.split(',').collect();
+                if v[col("branch")] == "down" {
+                    out.insert(
+                        (v[col("shape")].to_string(), v[col("gamma")].to_string()),
+                        v[col("mean_phi")].parse().unwrap(),
+                    );
+                }
+            }
+        }
+        out
+    };
+    let (soft, hard) = (load("survey"), load("survey-2x"));
+    let page = read(&Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/survey.md"));
+    for g in [
+        "12.0000", "8.0000", "6.0000", "5.0000", "4.0000", "3.0000", "2.0000", "1.0000",
+    ] {
+        let d: Vec<f64> = soft
+            .iter()
+            .filter(|(k, _)| k.1 == g)
+            .map(|(k, v)| hard[k] - v)
+            .collect();
+        assert_eq!(d.len(), 19, "Γ {g}");
+        let n = d.len() as f64;
+        let m = d.iter().sum::<f64>() / n;
+        let sd = (d.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1.0)).sqrt();
+        let se = sd / n.sqrt();
+        let row = format!(
+            "| {} | {m:+.4} ± {se:.4} | {sd:.4} | {} of 19 | {:+.1} |",
+            g.trim_end_matches('0').trim_end_matches('.'),
+            d.iter().filter(|x| **x > 0.0).count(),
+            m / se
+        );
+        assert!(page.contains(&row), "docs/survey.md lacks the row\n{row}");
     }
 }
