@@ -69,6 +69,10 @@ pub struct Curve {
     pub taps: usize,
     pub unsettled: usize,
     pub thin: usize,
+    /// Every pile has its taps (taps.csv): the single taps' φ behind each level. False for
+    /// data that hold only the levels (a figure set whose taps are not committed): then the
+    /// statistics of single taps are not measured and the claims on them are not tested.
+    pub per_tap: bool,
 }
 
 impl Curve {
@@ -126,6 +130,7 @@ impl Curve {
                 .iter()
                 .map(|r| r.taps.iter().filter(|t| t.settled && t.thin).count())
                 .sum(),
+            per_tap: piles.iter().all(|r| !r.taps.is_empty()),
         })
     }
 
@@ -321,6 +326,7 @@ pub(crate) mod tests {
             taps: 30 * gammas.len() * means.len(),
             unsettled: 0,
             thin: 0,
+            per_tap: true,
         }
     }
 

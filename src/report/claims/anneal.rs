@@ -14,6 +14,11 @@ const ANNEAL: Spec = Spec {
     test: "φ = a + b·ln(tap) fitted to each anneal; its value at 25 000 taps is an extrapolation and decides nothing",
 };
 
+/// The claim when the sweep planned anneals the data do not hold (`why`).
+pub fn absent(why: impl Into<String>) -> Claim {
+    ANNEAL.not_tested(why)
+}
+
 pub fn claim(anneals: &[AnnealSummary]) -> Option<Claim> {
     if anneals.is_empty() {
         return None;

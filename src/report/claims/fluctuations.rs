@@ -127,6 +127,10 @@ fn equal_phi(c: &Curve) -> Option<(Estimate, f64, usize)> {
     ))
 }
 
+/// With one pile a Δφ contrast's only error is that pile's block bootstrap over its taps.
+const ONE_PILE_ERROR: &str =
+    "with one pile per shape its error (a block bootstrap of the pile's taps)";
+
 const MAXIMUM: Spec = Spec {
     row: "17",
     claim: "disks: Δφ has a clear maximum as a function of φ",
@@ -138,6 +142,13 @@ fn disks_maximum(s: &Shapes) -> Claim {
     let Some(c) = s.disk else {
         return MAXIMUM.not_tested("no disks");
     };
+    if let Some(c) = super::needs_taps(
+        &MAXIMUM,
+        ONE_PILE_ERROR,
+        [c].into_iter().filter(|c| c.k() < 2),
+    ) {
+        return c;
+    }
     let mut by_phi: Vec<usize> = (0..c.levels.len()).collect();
     by_phi.sort_by(|&a, &b| c.levels[a].mean().total_cmp(&c.levels[b].mean()));
     if by_phi.len() < 3 {
@@ -218,6 +229,16 @@ fn d_claim(
     direction: Direction,
     absolute: bool,
 ) -> Claim {
+    if let Some(c) = super::needs_taps(
+        spec,
+        ONE_PILE_ERROR,
+        s.all
+            .iter()
+            .copied()
+            .filter(|c| which(c.sides()) && c.k() < 2),
+    ) {
+        return c;
+    }
     let mut comps = Vec::new();
     let mut ev = Vec::new();
     for c in s.all.iter().filter(|c| which(c.sides())) {

@@ -369,6 +369,26 @@ pub fn row_order(row: &str) -> (u32, String) {
     )
 }
 
+/// `spec` not tested when any of `curves` lacks the single taps (`what`) its test needs (data
+/// that hold only the levels, e.g. a figure set whose taps.csv is not committed); `None` when
+/// all have them.
+pub(crate) fn needs_taps<'a>(
+    spec: &Spec,
+    what: &str,
+    curves: impl IntoIterator<Item = &'a Curve>,
+) -> Option<Claim> {
+    let missing: Vec<String> = (curves.into_iter())
+        .filter(|c| !c.per_tap)
+        .map(|c| c.name())
+        .collect();
+    (!missing.is_empty()).then(|| {
+        spec.not_tested(format!(
+            "{what} needs each tap's φ (taps.csv), which the data of {} do not hold",
+            list(&missing)
+        ))
+    })
+}
+
 /// A list for evidence texts ("—" when empty).
 pub(crate) fn list(v: &[String]) -> String {
     if v.is_empty() {

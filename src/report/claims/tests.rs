@@ -51,6 +51,7 @@ fn mk(shape: ShapeKind, k: usize, spread: f64, lv: &[(f64, Branch, f64, f64)]) -
         taps: 30 * lv.len() * k,
         unsettled: 0,
         thin: 0,
+        per_tap: true,
     }
 }
 
@@ -676,6 +677,47 @@ fn row_15_bimodal_piles_across_the_transition() {
     // One normal state: unimodal.
     let one = with_taps(&|p, t| 0.81 + 0.005 * noise[(p * 997 + t) % 4000]);
     assert_eq!(claim("15", &[], &[one]).verdict, Verdict::Contradicted);
+}
+
+/// Data holding only the levels (no taps): the claims whose statistic is a function of single
+/// taps (13, 15) are not tested, and so are the Δφ claims (17–20) with one pile, whose only
+/// error is a bootstrap of its taps; with K ≥ 2 piles they keep their between-pile errors,
+/// and no other claim changes.
+#[test]
+fn claims_on_single_taps_are_not_tested_without_them() {
+    let set = |k: usize, per_tap: bool| {
+        let mut coarse: Vec<Curve> = [3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 20]
+            .iter()
+            .map(|&n| plain(poly(n), k, 0.76 + 0.001 * f64::from(n)))
+            .chain([band_curve(17, k, 10), plain(DISK, k, 0.80)])
+            .collect();
+        let mut fine = vec![fine_curve(poly(14), k, 0.03, 0.001)];
+        for c in coarse.iter_mut().chain(fine.iter_mut()) {
+            c.per_tap = per_tap;
+        }
+        (coarse, fine)
+    };
+    for k in [1, 4] {
+        let (c, f) = set(k, true);
+        let with = all(&c, &f);
+        let (c, f) = set(k, false);
+        let without = all(&c, &f);
+        for (a, b) in with.iter().zip(&without) {
+            let taps = matches!(b.row.as_str(), "13" | "15")
+                || (k == 1 && matches!(b.row.as_str(), "17" | "18" | "19" | "20"));
+            if taps {
+                assert_eq!(b.verdict, Verdict::NotTested, "row {} K {k}", b.row);
+                assert!(b.evidence.contains("taps.csv"), "{}", b.evidence);
+            } else {
+                assert_eq!(
+                    (a.verdict.clone(), a.margin),
+                    (b.verdict.clone(), b.margin),
+                    "row {} K {k}",
+                    b.row
+                );
+            }
+        }
+    }
 }
 
 #[test]

@@ -489,6 +489,13 @@ fn single_taps(s: &Shapes, fine: &[Curve]) -> Claim {
     if curves.is_empty() {
         return SINGLE_TAPS.not_tested("no coarse runs with N ≥ 13");
     }
+    if let Some(c) = super::needs_taps(
+        &SINGLE_TAPS,
+        "its statistic (the fraction of single taps in the band)",
+        curves.iter().copied(),
+    ) {
+        return c;
+    }
     let measured = |c: &Curve| -> Option<(Estimate, Vec<usize>)> {
         let lv = informative(c);
         if lv.is_empty() {
@@ -665,6 +672,14 @@ pub fn bimodality(xs: &[f64]) -> f64 {
 }
 
 fn bimodal(fine: &[Curve]) -> Claim {
+    let big = fine.iter().filter(|f| f.sides().is_some_and(|n| n >= 13));
+    if let Some(c) = super::needs_taps(
+        &BIMODAL,
+        "its statistic (the bimodality of a pile's taps)",
+        big,
+    ) {
+        return c;
+    }
     let mut comps = Vec::new();
     let mut ev = Vec::new();
     for f in fine.iter().filter(|f| f.sides().is_some_and(|n| n >= 13)) {

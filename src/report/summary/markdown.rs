@@ -79,7 +79,8 @@ pub fn to_markdown(s: &Summary) -> String {
     }
     let _ = write!(
         m,
-        "Every number below is computed from the run directories this summary was made from (`polytap figures --from DIR` regenerates it byte for byte). A pile is one sample of a history-dependent system: a level's error comes from the spread between independent piles (K = {} per shape here), and decides a claim only with K ≥ 4. With one pile per shape (K = 1) the error shown is that pile's own τ-corrected SEM, std·√(2τ/n), marked †: it is reported, and it never decides a claim. Each claim is tested at {:.0} % confidence (Student t on the piles' degrees of freedom; a failing comparison Bonferroni-corrected over the claim's comparisons and any candidates it was selected from). Margins are (statistic − threshold)/error, positive on the claim's side.\n\n",
+        "{} A pile is one sample of a history-dependent system: a level's error comes from the spread between independent piles (K = {} per shape here), and decides a claim only with K ≥ 4. With one pile per shape (K = 1) the error shown is that pile's own τ-corrected SEM, std·√(2τ/n), marked †: it is reported, and it never decides a claim. Each claim is tested at {:.0} % confidence (Student t on the piles' degrees of freedom; a failing comparison Bonferroni-corrected over the claim's comparisons and any candidates it was selected from). Margins are (statistic − threshold)/error, positive on the claim's side.\n\n",
+        s.source.as_deref().unwrap_or("Every number below is computed from the run directories this summary was made from (`polytap figures --from DIR` regenerates it byte for byte)."),
         s.piles,
         100.0 * CONFIDENCE
     );
@@ -93,16 +94,23 @@ pub fn to_markdown(s: &Summary) -> String {
         });
         let _ = writeln!(
             m,
-            "| {} | {} | {} | {} ({}{}) | {:.2} | {} | {} (Γ {:.2}) | {} (Γ {:.2}) | {:.4} | {} | {:.1} % |",
+            "| {} | {} | {} | {} | {:.2} | {} | {} (Γ {:.2}) | {} (Γ {:.2}) | {:.4} | {} | {} |",
             x.shape,
             x.piles,
             x.levels,
-            x.taps,
-            x.unsettled_taps,
-            if x.thin_taps > 0 {
-                format!("; {} thin", x.thin_taps)
+            if x.per_tap {
+                format!(
+                    "{} ({}{})",
+                    x.taps,
+                    x.unsettled_taps,
+                    if x.thin_taps > 0 {
+                        format!("; {} thin", x.thin_taps)
+                    } else {
+                        String::new()
+                    }
+                )
             } else {
-                String::new()
+                "— (no per-tap data)".into()
             },
             x.gamma_min,
             est(&x.phi_min),
@@ -112,7 +120,11 @@ pub fn to_markdown(s: &Summary) -> String {
             x.gamma_high,
             x.phi_range,
             jump,
-            100.0 * x.taps_in_band
+            if x.per_tap {
+                format!("{:.1} %", 100.0 * x.taps_in_band)
+            } else {
+                "—".into()
+            }
         );
     }
     if !s.fine.is_empty() {
@@ -149,7 +161,7 @@ pub fn to_markdown(s: &Summary) -> String {
         }
     }
     if !s.left_out.is_empty() {
-        m.push_str("\nLeft out (φ is not measured on a pile whose slab is lower than two particle diameters):\n\n");
+        m.push_str("\nLeft out:\n\n");
         for l in &s.left_out {
             let _ = writeln!(m, "- {l}");
         }

@@ -32,8 +32,16 @@ pub struct ShapeFacts {
     pub phi_range: f64,
     /// The largest change of mean φ between neighbouring levels of one branch (by Γ).
     pub largest_jump: Option<Jump>,
-    /// Settled, averaged taps of every level with 0.80 < φ < 0.83, as a fraction.
+    /// Settled, averaged taps of every level with 0.80 < φ < 0.83, as a fraction (NaN, null
+    /// in JSON, without per-tap data).
     pub taps_in_band: f64,
+    /// The data hold every tap (see [`Curve::per_tap`]); written to JSON only when false.
+    #[serde(skip_serializing_if = "is_true")]
+    pub per_tap: bool,
+}
+
+fn is_true(b: &bool) -> bool {
+    *b
 }
 
 /// A change of mean φ between neighbouring levels.
@@ -134,7 +142,10 @@ pub fn shape(c: &Curve) -> Option<ShapeFacts> {
         phi_high: c.levels[hi].estimate(),
         phi_range: c.levels[top].mean() - c.levels[m].mean(),
         largest_jump: largest_jump(c),
-        taps_in_band: if taps.is_empty() {
+        per_tap: c.per_tap,
+        taps_in_band: if !c.per_tap {
+            f64::NAN
+        } else if taps.is_empty() {
             0.0
         } else {
             in_band as f64 / taps.len() as f64

@@ -33,6 +33,10 @@ pub struct Summary {
     pub claims: Vec<Claim>,
     /// Runs with no level to summarise, and why (e.g. every tap on a pile too thin for φ).
     pub left_out: Vec<String>,
+    /// What the numbers are computed from, when not run directories (`None`: run directories,
+    /// which `polytap figures --from DIR` regenerates it from).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub source: Option<String>,
 }
 
 /// The summary of a set of runs.
@@ -70,5 +74,6 @@ pub fn summarise_runs(runs: &[RunData], title: &str, provenance: Vec<(String, St
         anneals,
         claims,
         left_out,
+        source: None,
     }
 }
