@@ -523,6 +523,83 @@ pub fn provenance(
     })
 }
 
+/// The summary of a committed figure set that holds only its figures (no `runs/`, no
+/// sweep.json): the levels its CSVs hold ([`figures::runs_from_csvs`]) of the runs `preset`
+/// plans under `solver` with `realizations` fine N = 14 runs, without taps — so every claim
+/// whose test needs single taps is not tested, and the plan's runs the CSVs lack are listed
+/// as left out. `engine`: the golden digest of the engine that made the set, as known from
+/// its history (it has no sweep.json to record it). Used for docs/figures/survey-2x until its
+/// rerun's data replace it (`tests/figure_sets.rs`).
+pub fn summarise_figure_csvs(
+    set: &Path,
+    preset: &str,
+    solver: SolverKind,
+    realizations: u32,
+    engine: &str,
+) -> Result<summary::Summary, RunError> {
+    let mut choice = SweepChoice::preset(preset, realizations).map_err(RunError::Input)?;
+    choice.solver = Some(solver);
+    let jobs = plan(preset, &choice, Path::new("/x")).map_err(RunError::Input)?;
+    let (runs, absent) =
+        figures::runs_from_csvs(&set.join("figures"), &jobs).map_err(RunError::Input)?;
+    let title = format!(
+        "polytap summary: the {preset} preset, {} solver, 1 pile per shape (from its figure CSVs: levels only)",
+        solver.name()
+    );
+    let provenance = vec![
+        (
+            "sweep".to_string(),
+            format!(
+                "`scenes/{preset}.toml` and `scenes/{preset}.sweep.toml` with `--solver {}`: {} runs planned; the levels of {} of them are in this set's figure CSVs",
+                solver.name(),
+                jobs.len(),
+                runs.len()
+            ),
+        ),
+        (
+            "engine".to_string(),
+            format!(
+                "golden digest `{engine}` (the set was made before sweep.json recorded the engine; this is the digest of the golden hashes of the commit that made it)"
+            ),
+        ),
+        (
+            "plan".to_string(),
+            format!(
+                "digest `{}` (the name and config hash of each run read)",
+                report::fingerprint::plan(&runs)
+            ),
+        ),
+        (
+            "data".to_string(),
+            "this directory's `figures/fig1.csv`, `fig3.csv` (each coarse level's n, mean φ, Δφ), `fig6.csv` (its τ-corrected SEM) and `fig4.csv` (the N = 14 fine runs' levels, with the plain SEM std/√n: that CSV has no τ-corrected one). The run directories were not kept, so no taps.csv: every statistic of single taps is not measured and every claim whose test needs them is **not tested** (rows 13, 15, 17–20), not decided either way".to_string(),
+        ),
+    ];
+    let mut s = summary::summarise_runs(&runs, &title, provenance);
+    s.source = Some(format!(
+        "Every number below is computed from the levels this set's figure CSVs hold (`reproduce::summarise_figure_csvs`; `tests/figure_sets.rs` regenerates it byte for byte): its run directories were not kept, so nothing here rests on single taps, and the {} planned runs no CSV holds are left out.",
+        absent.len()
+    ));
+    s.left_out.extend(absent.iter().map(|n| {
+        format!("{n}: planned, but no figure CSV holds its levels (Fig. 4 draws only N = 14's fine runs; no figure draws the anneals); the claims are tested without it")
+    }));
+    let anneals: Vec<&String> = (jobs.iter())
+        .filter(|j| j.role == Role::Anneal && absent.contains(&j.name))
+        .map(|j| &j.name)
+        .collect();
+    if s.anneals.is_empty() && !anneals.is_empty() {
+        s.claims.push(report::claims::anneal::absent(format!(
+            "the anneals ({}) were run, but no figure CSV holds their taps",
+            anneals
+                .iter()
+                .map(|n| n.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )));
+        s.claims.sort_by_key(|c| report::claims::row_order(&c.row));
+    }
+    Ok(s)
+}
+
 /// Copy what the figures and summary are computed from into `out` (a figure set to commit):
 /// `sweep.json`, and per run `runs/<name>/` with its scene.toml, levels.csv and taps.csv
 /// compressed as taps.csv.gz (a committed set's own taps.csv.gz is copied as it is). Nothing
