@@ -677,6 +677,27 @@ fn row_15_bimodal_piles_across_the_transition() {
     // One normal state: unimodal.
     let one = with_taps(&|p, t| 0.81 + 0.005 * noise[(p * 997 + t) % 4000]);
     assert_eq!(claim("15", &[], &[one]).verdict, Verdict::Contradicted);
+    // At the edge: uniform taps, whose bimodality coefficient is the threshold 5/9.
+    let uniform: Vec<f64> = (0..4000)
+        .map(|_| f64::from(rng.next_u32()) / f64::from(u32::MAX))
+        .collect();
+    let flat = with_taps(&|p, t| 0.79 + 0.05 * uniform[(p * 997 + t) % 4000]);
+    let cl = claim("15", &[], &[flat]);
+    assert_eq!(
+        cl.verdict,
+        Verdict::Underpowered,
+        "{:?} {}",
+        cl.margin,
+        cl.evidence
+    );
+    assert!(
+        cl.margin
+            .zip(cl.critical)
+            .is_some_and(|(m, c)| m.is_finite() && m.abs() < c),
+        "{:?} {:?}",
+        cl.margin,
+        cl.critical
+    );
 }
 
 /// Data holding only the levels (no taps): the claims whose statistic is a function of single
