@@ -29,6 +29,9 @@ pub struct Job {
     pub scene: ValidScene,
     pub dir: PathBuf,
     pub role: Role,
+    /// Which of the sweep's K independent piles of this run it is (1-based); `None` in a
+    /// one-pile sweep and for fine runs (whose realization is in their role).
+    pub pile: Option<u32>,
 }
 
 impl Role {
@@ -49,6 +52,13 @@ pub const MANIFEST_FILE: &str = "sweep.json";
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Manifest {
     pub preset: String,
+    /// The contact solver every run uses, when it is not the preset's (`--solver`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub solver: Option<String>,
+    /// The engine that planned and ran the sweep: the digest of its golden hashes
+    /// (`report::fingerprint::engine`). Absent in manifests written before it was recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub engine: Option<String>,
     pub runs: Vec<ManifestEntry>,
 }
 
@@ -67,6 +77,10 @@ pub struct ManifestEntry {
     /// before it was recorded: then the number after "-fine-" in the name).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub realization: Option<u32>,
+    /// The run's pile (1-based) in a sweep of K > 1 independent piles per shape; absent in a
+    /// one-pile sweep (and in manifests written before piles existed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pile: Option<u32>,
 }
 
 impl Manifest {
@@ -85,12 +99,33 @@ impl Manifest {
                     Role::Fine(r) => Some(r),
                     Role::Coarse | Role::Anneal => None,
                 },
+                pile: j.pile,
             })
             .collect();
+        let preset_solver = crate::scene::Scene::preset(preset)
+            .ok()
+            .map(|s| s.solver.solver_kind());
+        let solver = jobs
+            .first()
+            .map(|j| j.scene.solver.solver_kind())
+            .filter(|k| Some(*k) != preset_solver)
+            .map(|k| k.name().to_string());
         Manifest {
             preset: preset.into(),
+            solver,
+            engine: Some(crate::report::fingerprint::engine()),
             runs,
         }
+    }
+
+    /// Piles per shape of the coarse runs (the most recorded; 1 when none is).
+    pub fn pile_count(&self) -> u32 {
+        self.runs
+            .iter()
+            .filter(|r| r.role == "coarse")
+            .filter_map(|r| r.pile)
+            .max()
+            .unwrap_or(1)
     }
 
     /// The manifest in `dir` (`None` if there is none; an unreadable one is an error).
@@ -113,6 +148,14 @@ impl Manifest {
         let text = serde_json::to_string_pretty(self).expect("plan serialises");
         std::fs::write(&path, format!("{text}\n"))
             .map_err(|e| format!("cannot write {}: {e}", path.display()))
+    }
+
+    /// Each run's pile (1 where the manifest records none), by run name.
+    pub fn piles(&self) -> BTreeMap<String, u32> {
+        self.runs
+            .iter()
+            .map(|r| (r.name.clone(), r.pile.unwrap_or(1)))
+            .collect()
     }
 
     /// Each run's role, by run name.
@@ -206,9 +249,12 @@ mod tests {
             taps: 10,
             particles: None,
             realization,
+            pile: None,
         };
         let m = Manifest {
             preset: "quick".into(),
+            solver: None,
+            engine: None,
             runs: vec![
                 entry("n05", "coarse", None),
                 entry("x-fine-9", "coarse", None),
