@@ -6,8 +6,9 @@
 //! Build independence: CI runs this suite in the `checked` profile (optimised, debug
 //! assertions on) and again in `release` with `RUSTFLAGS="-C target-cpu=native"`; both must
 //! match the same files (see `tests/build_independence.rs` for the debug build). Each replay
-//! runs its batched passes on the process's vector path (the best this processor runs, or
-//! `POLYTAP_SIMD`) and checks that it did; `tests/vector_paths.rs`, run beside this suite in
+//! runs its batched passes on the process's vector path (`POLYTAP_SIMD`, else the build's
+//! default: the scalar path in the `checked` profile, the best the processor runs in release)
+//! and checks that it did; `tests/vector_paths.rs`, run beside this suite in
 //! both CI builds, replays every golden on the other paths.
 //!
 //! Blessing is explicit: `POLYTAP_BLESS=1 cargo test --profile checked --test golden_taps`

@@ -3,13 +3,14 @@
 //! every vector path this processor runs — the scalar lane-by-lane path (vector paths forced
 //! off), SSE2 and AVX2 — and each replay is shown to have run its batched passes on the path
 //! it forced (`simd::dispatched`), so a dispatcher that ignored the switch would fail here.
-//! The process's own path (the best the processor runs, unless `POLYTAP_SIMD` says otherwise)
-//! is replayed by `tests/golden_taps.rs`, which checks that its passes ran on it; CI runs the
-//! two suites together, so this one replays the others only (a third of its cost saved).
+//! The process's own path (unless `POLYTAP_SIMD` says otherwise: the scalar path in the
+//! `checked` profile, the best the processor runs in release; `Path::default_for_build`) is
+//! replayed by `tests/golden_taps.rs`, which checks that its passes ran on it; CI runs the two
+//! suites together, so this one replays the others only.
 //!
 //! CI runs this in the `checked` profile, where every vector operation also recomputes its
-//! lanes with the scalar operation and asserts the bits (`num/simd/mod.rs`), and again in
-//! `release` with `-C target-cpu=native`. The per-operation tests (≥ 10⁶ inputs each, the
+//! lanes with the scalar operation and asserts the bits (`num/simd/mod.rs`): SSE2 and AVX2
+//! here; and again in `release` with `-C target-cpu=native`: the scalar path and SSE2 here. The per-operation tests (≥ 10⁶ inputs each, the
 //! extremes and wrapping included) are in `src/num/simd/tests.rs`. To run one path for a whole
 //! process elsewhere: `POLYTAP_SIMD=scalar|sse2|avx2 polytap golden --check`.
 

@@ -11,7 +11,9 @@
 //! operation against the scalar one, and `tests/vector_paths.rs` replays every golden scene on
 //! every path). The choice is a speed choice only: `POLYTAP_SIMD=scalar|sse2|avx2|auto` forces
 //! it for a process (a path the processor lacks falls back to the best one below it), and
-//! [`with_path`] for one thread (tests).
+//! [`with_path`] for one thread (tests). Unforced, optimised builds run the best path; builds
+//! with debug assertions (the `checked` test profile) run the scalar one, whose operations are
+//! overflow-checked natively ([`Path::default_for_build`]).
 //!
 //! A pass is written once, generic over `R: Lanes`, marked `#[inline(always)]`, and called
 //! through a dispatcher that runs it with `S::Avx2` inside a `#[target_feature(enable =
@@ -79,6 +81,20 @@ impl Path {
             .unwrap_or(Path::Scalar)
     }
 
+    /// The path a process runs when `POLYTAP_SIMD` is unset or "auto": the best one in
+    /// optimised builds; the scalar lane-by-lane path in builds with debug assertions (the
+    /// `checked` test profile), where every operation of it is overflow-checked natively
+    /// instead of each vector operation being recomputed by [`verify`] (about three times the cost of
+    /// a step). The vector paths run there when forced, verified lane by lane:
+    /// `tests/vector_paths.rs` replays every golden on them.
+    pub fn default_for_build() -> Path {
+        if cfg!(debug_assertions) {
+            Path::Scalar
+        } else {
+            Path::best()
+        }
+    }
+
     /// This path if the processor runs it, else the best one below it.
     pub fn or_below(self) -> Path {
         Path::ALL
@@ -128,7 +144,7 @@ pub fn dispatched(path: Path) -> u64 {
 
 /// The path the passes run on now: this thread's [`with_path`], else the process's —
 /// `POLYTAP_SIMD` (an invalid value counts as "auto"; the command line refuses it first) or
-/// the best the processor runs — limited to what the processor runs. Called by the
+/// the build's default ([`Path::default_for_build`]) — limited to what the processor runs. Called by the
 /// dispatchers once per pass, and counted ([`dispatched`]).
 #[inline]
 pub fn active() -> Path {
@@ -148,7 +164,7 @@ fn process_path() -> Path {
             let p = Path::from_env()
                 .ok()
                 .flatten()
-                .map_or_else(Path::best, Path::or_below);
+                .map_or_else(Path::default_for_build, Path::or_below);
             CHOSEN.store(p as u8 + 1, Ordering::Relaxed);
             p
         }
