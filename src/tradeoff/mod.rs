@@ -843,34 +843,29 @@ fn aggregate_part(
         .filter(|(_, a, b)| design.cells.contains(a) && design.cells.contains(b))
         .map(|(what, a, b)| {
             let (ua, ub) = (units_of(units, &a), units_of(units, &b));
+            // Per Γ, the two cells' pile means, once for both differences.
+            let piles: Vec<_> = (0..design.gammas.len())
+                .map(|gi| {
+                    (
+                        by_pile(design, &ua, gi, false),
+                        by_pile(design, &ub, gi, false),
+                    )
+                })
+                .collect();
+            let per_gamma = |diff: fn(&[Vec<f64>], &[Vec<f64>]) -> stats::Interval| {
+                design
+                    .gammas
+                    .iter()
+                    .zip(&piles)
+                    .map(|(&g, (pa, pb))| (g, diff(pa, pb)))
+                    .collect()
+            };
             Contrast {
                 what: what.into(),
                 a: a.label(),
                 b: b.label(),
-                gammas: design
-                    .gammas
-                    .iter()
-                    .enumerate()
-                    .map(|(gi, &g)| {
-                        let (pa, pb) = (
-                            by_pile(design, &ua, gi, false),
-                            by_pile(design, &ub, gi, false),
-                        );
-                        (g, stats::paired_difference(&pa, &pb))
-                    })
-                    .collect(),
-                unpaired: design
-                    .gammas
-                    .iter()
-                    .enumerate()
-                    .map(|(gi, &g)| {
-                        let (pa, pb) = (
-                            by_pile(design, &ua, gi, false),
-                            by_pile(design, &ub, gi, false),
-                        );
-                        (g, stats::unpaired_difference(&pa, &pb))
-                    })
-                    .collect(),
+                gammas: per_gamma(stats::paired_difference),
+                unpaired: per_gamma(stats::unpaired_difference),
             }
         })
         .collect();
