@@ -844,28 +844,19 @@ fn aggregate_part(
         .map(|(what, a, b)| {
             let (ua, ub) = (units_of(units, &a), units_of(units, &b));
             // Per Γ, the two cells' pile means, once for both differences.
-            let piles: Vec<_> = (0..design.gammas.len())
-                .map(|gi| {
-                    (
-                        by_pile(design, &ua, gi, false),
-                        by_pile(design, &ub, gi, false),
-                    )
-                })
-                .collect();
-            let per_gamma = |diff: fn(&[Vec<f64>], &[Vec<f64>]) -> stats::Interval| {
-                design
-                    .gammas
-                    .iter()
-                    .zip(&piles)
-                    .map(|(&g, (pa, pb))| (g, diff(pa, pb)))
-                    .collect()
-            };
+            let (mut gammas, mut unpaired) = (Vec::new(), Vec::new());
+            for (gi, &g) in design.gammas.iter().enumerate() {
+                let pa = by_pile(design, &ua, gi, false);
+                let pb = by_pile(design, &ub, gi, false);
+                gammas.push((g, stats::paired_difference(&pa, &pb)));
+                unpaired.push((g, stats::unpaired_difference(&pa, &pb)));
+            }
             Contrast {
                 what: what.into(),
                 a: a.label(),
                 b: b.label(),
-                gammas: per_gamma(stats::paired_difference),
-                unpaired: per_gamma(stats::unpaired_difference),
+                gammas,
+                unpaired,
             }
         })
         .collect();
