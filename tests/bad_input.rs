@@ -13,33 +13,10 @@ mod common;
 use common::bin;
 use polytap::num::{Fx, Scalar};
 use polytap::scene::{Scene, preset_text};
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 fn scratch(name: &str) -> PathBuf {
     common::scratch("bad_input", name)
-}
-
-/// Every file under `dir` (relative path → bytes; directories as empty entries).
-fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Option<Vec<u8>>> {
-    fn walk(root: &Path, d: &Path, out: &mut BTreeMap<PathBuf, Option<Vec<u8>>>) {
-        let Ok(rd) = std::fs::read_dir(d) else {
-            return;
-        };
-        for e in rd {
-            let p = e.unwrap().path();
-            let rel = p.strip_prefix(root).unwrap().to_path_buf();
-            if p.is_dir() {
-                out.insert(rel, None);
-                walk(root, &p, out);
-            } else {
-                out.insert(rel, Some(std::fs::read(&p).unwrap()));
-            }
-        }
-    }
-    let mut m = BTreeMap::new();
-    walk(dir, dir, &mut m);
-    m
 }
 
 /// The tiny preset with `key` (dotted path) set to `value` (a TOML value as text), or removed
@@ -75,42 +52,10 @@ fn tiny_with_all(changes: &[(&str, Option<&str>)]) -> String {
     toml::to_string(&t).unwrap()
 }
 
-/// Run polytap with `args` (`{dir}` replaced by the case's directory) and check the contract.
+/// Run polytap with `args` (`{dir}` replaced by the case's directory) and check the contract
+/// (exit 2, one short line with `needle`, `dir` unchanged; under the watchdog).
 fn expect_refused(name: &str, dir: &Path, args: &[String], needle: &str) {
-    let before = snapshot(dir);
-    let args: Vec<String> = args
-        .iter()
-        .map(|a| a.replace("{dir}", dir.to_str().unwrap()))
-        .collect();
-    let o = bin().args(&args).output().unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{name}: {args:?}\n{err}");
-    assert!(
-        err.contains(needle),
-        "{name}: expected {needle:?} in\n{err}"
-    );
-    assert!(
-        !err.contains("panicked") && !err.contains("RUST_BACKTRACE"),
-        "{name}: {err}"
-    );
-    // One line of ours; clap's own usage errors add its usage block, which is fine.
-    let lines: Vec<&str> = err
-        .lines()
-        .filter(|l| {
-            !(l.is_empty()
-                || l.starts_with("note:")
-                || l.starts_with("Usage:")
-                || l.starts_with("For more information"))
-        })
-        .collect();
-    assert_eq!(lines.len(), 1, "{name}: not one line:\n{err}");
-    assert!(err.len() < 600, "{name}: {} bytes of message", err.len());
-    assert!(err.starts_with("error: "), "{name}: {err}");
-    assert_eq!(
-        snapshot(dir),
-        before,
-        "{name}: the directory changed ({args:?})"
-    );
+    common::refusal::expect_refused_watching(bin(), name, dir, &[], args, 2, needle);
 }
 
 /// Scene keys and values: (case, key, value or None to remove it, needle).

@@ -14,6 +14,8 @@ use polytap::world::{BodyInit, World};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+pub mod refusal;
+
 /// The polytap binary built for this test run.
 pub fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_polytap"))
