@@ -29,9 +29,20 @@ pub fn say_line(args: std::fmt::Arguments<'_>) {
         .and_then(|()| out.write_all(b"\n"))
         .and_then(|()| out.flush());
     if let Err(e) = r {
-        eprintln!("error: cannot write to standard output: {e}");
+        warn!("error: cannot write to standard output: {e}");
         std::process::exit(EXIT_FAILED);
     }
+}
+
+/// One line on stderr (the `warn!` macro). A full or closed stderr is ignored: the exit code
+/// still tells what happened.
+pub fn warn_line(args: std::fmt::Arguments<'_>) {
+    use std::io::Write;
+    let mut err = std::io::stderr().lock();
+    let _ = err
+        .write_fmt(args)
+        .and_then(|()| err.write_all(b"\n"))
+        .and_then(|()| err.flush());
 }
 
 #[derive(Parser, Debug)]
@@ -74,6 +85,10 @@ enum Command {
         /// regenerates itself.
         #[arg(long)]
         with_data: bool,
+        /// Draw unfinished, duplicated or unplanned runs too, as a draft: "PARTIAL DRAFT" and
+        /// the problems on every figure and atop the summary (without it such a set is refused).
+        #[arg(long)]
+        partial: bool,
     },
     /// The speed/accuracy table: scalar × time step × iterations, cost and error per cell.
     Tradeoff(TradeoffArgs),
@@ -389,7 +404,7 @@ fn workers(jobs: Option<usize>) -> Result<usize, String> {
             "--jobs 0: at least one worker (allowed: 1 to {cores}, this machine's cores)"
         )),
         Some(j) if j > cores => {
-            eprintln!("note: --jobs {j}: this machine runs {cores} threads at once; using {cores}");
+            warn!("note: --jobs {j}: this machine runs {cores} threads at once; using {cores}");
             Ok(cores)
         }
         Some(j) => Ok(j),
@@ -473,17 +488,15 @@ pub fn main() -> i32 {
             from,
             out,
             with_data,
+            partial,
         } => {
             let out = out.unwrap_or_else(|| from.clone());
             if with_data {
                 if let Err(e) = crate::reproduce::export_data(&from, &out) {
-                    return match e {
-                        RunError::Input(m) => fail(EXIT_USAGE, m),
-                        RunError::Failed(m) => fail(EXIT_FAILED, m),
-                    };
+                    return fail_run(e);
                 }
             }
-            match crate::reproduce::write_reports(&from, &out) {
+            match crate::reproduce::write_reports_with(&from, &out, partial) {
                 Ok(files) => {
                     say!(
                         "wrote {} figure files into {} and the summary into {}",
@@ -493,8 +506,7 @@ pub fn main() -> i32 {
                     );
                     EXIT_OK
                 }
-                Err(RunError::Input(m)) => fail(EXIT_USAGE, m),
-                Err(RunError::Failed(m)) => fail(EXIT_FAILED, m),
+                Err(e) => fail_run(e),
             }
         }
         Command::Tradeoff(a) => tradeoff_command(a),
@@ -503,7 +515,7 @@ pub fn main() -> i32 {
             Ok(crate::slurm::Collected::Merged { .. }) => EXIT_OK,
             Ok(crate::slurm::Collected::Unfinished { tasks }) => {
                 if !resubmit {
-                    eprintln!(
+                    warn!(
                         "{} runs are not finished; resubmit them with sbatch, or wait",
                         tasks.len()
                     );
@@ -514,8 +526,7 @@ pub fn main() -> i32 {
                 EXIT_FAILED,
                 "some runs failed (see above); their run.json holds the error",
             ),
-            Err(RunError::Input(m)) => fail(EXIT_USAGE, m),
-            Err(RunError::Failed(m)) => fail(EXIT_FAILED, m),
+            Err(e) => fail_run(e),
         },
         Command::Status { dir } => {
             use crate::rundir::RunStatus;
@@ -533,8 +544,7 @@ pub fn main() -> i32 {
                     say!("wrote {n} frames into {}", xyz.display());
                     EXIT_OK
                 }
-                Err(RunError::Input(m)) => fail(EXIT_USAGE, m),
-                Err(RunError::Failed(m)) => fail(EXIT_FAILED, m),
+                Err(e) => fail_run(e),
             }
         }
         Command::Render {
@@ -579,8 +589,7 @@ fn tradeoff_command(a: TradeoffArgs) -> i32 {
                 say!("recomputed {n} cells in {}", a.out.display());
                 EXIT_OK
             }
-            Err(RunError::Input(m)) => fail(EXIT_USAGE, m),
-            Err(RunError::Failed(m)) => fail(EXIT_FAILED, m),
+            Err(e) => fail_run(e),
         };
     }
     let mut d = if a.quick {
@@ -663,7 +672,7 @@ fn tradeoff_command(a: TradeoffArgs) -> i32 {
     };
     match run(&d, &a.out, jobs, &progress) {
         Ok(None) => {
-            eprintln!(
+            warn!(
                 "interrupted; the finished units are kept in {}: run the same command again to go on",
                 a.out.display()
             );
@@ -671,10 +680,7 @@ fn tradeoff_command(a: TradeoffArgs) -> i32 {
         }
         Ok(Some(t)) => {
             if let Err(e) = doc(&a.out) {
-                return match e {
-                    RunError::Input(m) => fail(EXIT_USAGE, m),
-                    RunError::Failed(m) => fail(EXIT_FAILED, m),
-                };
+                return fail_run(e);
             }
             say!("{}", table::steady_column(&t));
             say!(
@@ -684,14 +690,16 @@ fn tradeoff_command(a: TradeoffArgs) -> i32 {
             );
             EXIT_OK
         }
-        Err(RunError::Input(m)) => fail(EXIT_USAGE, m),
-        Err(RunError::Failed(m)) => fail(EXIT_FAILED, m),
+        Err(e) => fail_run(e),
     }
 }
 
 /// `polytap slurm` (long, but its flags checked and applied one by one).
 fn slurm_command(a: SlurmArgs) -> i32 {
     use crate::slurm::{SlurmOptions, parse_slurm_time, submit, write_sweep};
+    if let Err(e) = crate::outpath::dir_target(&a.out, "--out") {
+        return fail_run(e);
+    }
     if let Err(e) = crate::scene::preset_text(&a.preset) {
         return fail(EXIT_USAGE, e);
     }
@@ -812,19 +820,18 @@ fn reproduce_command(a: ReproduceArgs) -> i32 {
             EXIT_OK
         }
         Ok(ReproduceEnd::Interrupted) => {
-            eprintln!(
+            warn!(
                 "interrupted; what each run finished is kept (a run stopped before its first tap starts again) — run the same command again to continue"
             );
             EXIT_INTERRUPTED
         }
         Ok(ReproduceEnd::Failed(errors)) => {
             for e in &errors {
-                eprintln!("error: {e}");
+                warn!("error: {e}");
             }
             EXIT_FAILED
         }
-        Err(RunError::Input(m)) => fail(EXIT_USAGE, m),
-        Err(RunError::Failed(m)) => fail(EXIT_FAILED, m),
+        Err(e) => fail_run(e),
     }
 }
 
@@ -864,8 +871,7 @@ fn estimate_command(
             );
             EXIT_OK
         }
-        Err(RunError::Input(m)) => fail(EXIT_USAGE, m),
-        Err(RunError::Failed(m)) => fail(EXIT_FAILED, m),
+        Err(e) => fail_run(e),
     }
 }
 
@@ -894,7 +900,7 @@ fn golden_command(a: GoldenArgs) -> i32 {
                 }
             }
             Err(e) => {
-                eprintln!("error: golden {name}: {e}");
+                warn!("error: golden {name}: {e}");
                 failed += 1;
             }
         }
@@ -902,14 +908,29 @@ fn golden_command(a: GoldenArgs) -> i32 {
     let _ = std::fs::remove_dir_all(&scratch);
     let _ = a.check;
     if failed > 0 {
-        eprintln!("error: {failed} of {} golden scenes differ", scenes.len());
+        warn!("error: {failed} of {} golden scenes differ", scenes.len());
         return EXIT_FAILED;
     }
     EXIT_OK
 }
 
+/// The exit code of a [`RunError`]: 2 for a mistake in the input or a path, 1 for a failure
+/// during work (the one rule for every command; see the module docs).
+pub fn code(e: &RunError) -> i32 {
+    match e {
+        RunError::Input(_) => EXIT_USAGE,
+        RunError::Failed(_) => EXIT_FAILED,
+    }
+}
+
+/// Print `e` and return its exit code.
+fn fail_run(e: RunError) -> i32 {
+    let c = code(&e);
+    fail(c, e)
+}
+
 fn fail(code: i32, msg: impl std::fmt::Display) -> i32 {
-    eprintln!("error: {msg}");
+    warn!("error: {msg}");
     code
 }
 
@@ -1033,8 +1054,7 @@ fn render_command(
             say!("{m}");
             EXIT_OK
         }
-        Err(RunError::Input(m)) => fail(EXIT_USAGE, m),
-        Err(RunError::Failed(m)) => fail(EXIT_FAILED, m),
+        Err(e) => fail_run(e),
     }
 }
 
@@ -1141,15 +1161,18 @@ fn run_command(a: RunArgs) -> i32 {
                 "--out DIR is required: the run directory to create",
             );
         };
+        let out = match crate::outpath::run_target(out) {
+            Ok(t) => t,
+            Err(e) => return fail_run(e),
+        };
         opts.stop = install_stop_handler();
-        run::start(&scene, out, &opts)
+        run::start(&scene, &out.abs, &opts)
     };
     match result {
         Ok(RunEnd::Finished) => EXIT_OK,
         Ok(RunEnd::Interrupted) => EXIT_INTERRUPTED,
         Ok(RunEnd::WallLimit) => EXIT_WALL_LIMIT,
-        Err(RunError::Input(m)) => fail(EXIT_USAGE, m),
-        Err(RunError::Failed(m)) => fail(EXIT_FAILED, m),
+        Err(e) => fail_run(e),
     }
 }
 

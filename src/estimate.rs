@@ -186,7 +186,7 @@ pub fn estimate(
                     };
                     if progress {
                         if let Ok(c) = &r {
-                            eprintln!(
+                            warn!(
                                 "estimate: {} {}: {:.0} ms per tap ({:.0} steps)",
                                 c.run, c.solver, c.ms_per_tap, c.steps_per_tap
                             );

@@ -256,8 +256,9 @@ pub fn check_one(
             fingerprint: fp,
             taps: actual,
         };
-        std::fs::write(&hashes_path, file.render())
-            .map_err(|e| format!("cannot write {}: {e}", hashes_path.display()))?;
+        crate::outpath::file_target(&hashes_path, "golden --bless")
+            .and_then(|t| crate::outpath::write_atomic(&t, file.render().as_bytes()))
+            .map_err(|e| e.to_string())?;
         return Ok(GoldenOutcome::Blessed {
             name: name.into(),
             moved,

@@ -10,6 +10,13 @@ macro_rules! say {
     ($($t:tt)*) => { $crate::cli::say_line(format_args!($($t)*)) };
 }
 
+/// `eprintln!` for polytap's messages: a stderr that cannot be written (full, closed) is
+/// ignored — there is nowhere left to report it — never a panic (`cli::warn_line`).
+#[cfg(feature = "app")]
+macro_rules! warn {
+    ($($t:tt)*) => { $crate::cli::warn_line(format_args!($($t)*)) };
+}
+
 pub mod broadphase;
 #[cfg(feature = "app")]
 pub mod cli;
@@ -28,6 +35,8 @@ pub mod fuzzing;
 pub mod golden;
 pub mod measure;
 pub mod num;
+#[cfg(feature = "app")]
+pub mod outpath;
 #[cfg(feature = "app")]
 pub mod progress;
 pub mod protocol;

@@ -54,7 +54,7 @@ impl Progress {
             } else {
                 "?".into()
             };
-            eprintln!(
+            warn!(
                 "{}tap {tap}/{total}  Γ {gamma} {branch}  φ {phi}  ETA {eta}",
                 self.label
             );
@@ -65,7 +65,7 @@ impl Progress {
         if let Some(b) = &self.bar {
             b.println(format!("{}{m}", self.label));
         } else if !self.quiet {
-            eprintln!("{}{m}", self.label);
+            warn!("{}{m}", self.label);
         }
     }
 

@@ -15,6 +15,7 @@
 //! ```
 
 use crate::config::SolverKind;
+use crate::outpath;
 use crate::report::{self, figures, summary};
 use crate::run::{RunEnd, RunOptions};
 use crate::rundir::RunError;
@@ -401,18 +402,20 @@ pub fn reproduce(
     opts: &RunOptions,
 ) -> Result<ReproduceEnd, RunError> {
     let shapes = &choice.shapes;
+    // Every output path checked before anything runs (the figures' too: they come hours later).
+    let out_t = outpath::dir_target(out, "--out")?;
+    out_t.file_in(crate::sweep::MANIFEST_FILE, "--out")?;
+    report_targets(out)?;
     let jobs = plan(preset, choice, out).map_err(RunError::Input)?;
     check_existing(preset, &jobs, out).map_err(RunError::Input)?;
-    Manifest::of(preset, &jobs)
-        .write(out)
-        .map_err(RunError::Failed)?;
+    Manifest::of(preset, &jobs).write_to(&out_t)?;
     if !opts.quiet {
         let plural =
             |n: usize, one: &str, many: &str| format!("{n} {}", if n == 1 { one } else { many });
         let count = |f: fn(&Role) -> bool| jobs.iter().filter(|j| f(&j.role)).count();
         let fine = count(|r| matches!(r, Role::Fine(_)));
         let anneal = count(|r| *r == Role::Anneal);
-        eprintln!(
+        warn!(
             "reproduce --preset {preset}: {} + {}{}, {} taps, {}, into {}",
             plural(shapes.len(), "shape", "shapes"),
             plural(fine, "fine run", "fine runs"),
@@ -606,49 +609,100 @@ pub fn summarise_figure_csvs(
 /// else of a run directory (checkpoints, run.json with its wall times) is needed to
 /// regenerate them: `polytap figures --from OUT` reads exactly these.
 pub fn export_data(from: &Path, out: &Path) -> Result<usize, RunError> {
+    let out_t = outpath::dir_target(out, "--out")?;
+    if std::fs::canonicalize(from).ok().as_deref() == Some(out_t.abs.as_path()) {
+        return Ok(report::load_runs(from)?.len());
+    }
     let runs = report::load_runs(from)?;
-    let failed = |what: &str, p: &Path, e: std::io::Error| {
-        RunError::Failed(format!("cannot {what} {}: {e}", p.display()))
-    };
-    if std::fs::canonicalize(from).ok() == std::fs::canonicalize(out).ok() {
-        return Ok(runs.len());
-    }
-    let m = from.join(crate::sweep::MANIFEST_FILE);
-    if m.exists() {
-        std::fs::create_dir_all(out).map_err(|e| failed("create", out, e))?;
-        std::fs::copy(&m, out.join(crate::sweep::MANIFEST_FILE))
-            .map_err(|e| failed("copy", &m, e))?;
-    }
+    let manifest = from.join(crate::sweep::MANIFEST_FILE);
+    let read = |p: &Path| std::fs::read(p).map_err(|e| outpath::io_error("cannot read", p, e));
+    // Every target checked before anything is written.
+    let m_t = out_t.file_in(crate::sweep::MANIFEST_FILE, "--out")?;
+    let gz = crate::rundir::taps::TAPS_GZ_FILE;
+    let mut plan = Vec::new();
     for r in &runs {
-        let dest = out.join("runs").join(&r.name);
-        std::fs::create_dir_all(&dest).map_err(|e| failed("create", &dest, e))?;
-        for f in [crate::rundir::SCENE_FILE, crate::rundir::LEVELS_FILE] {
-            std::fs::copy(r.dir.join(f), dest.join(f))
-                .map_err(|e| failed("copy", &r.dir.join(f), e))?;
-        }
-        let gz = crate::rundir::taps::TAPS_GZ_FILE;
+        let dest = outpath::dir_target(&out.join("runs").join(&r.name), "--out")?;
+        let files = [crate::rundir::SCENE_FILE, crate::rundir::LEVELS_FILE, gz]
+            .map(|f| dest.file_in(f, "--out"));
+        let [scene, levels, taps] = files;
+        plan.push((r, dest, scene?, levels?, taps?));
+    }
+    if manifest.exists() {
+        outpath::create_dirs(&out_t)?;
+        outpath::write_atomic(&m_t, &read(&manifest)?)?;
+    }
+    for (r, dest, scene, levels, taps) in &plan {
+        outpath::create_dirs(dest)?;
+        outpath::write_atomic(scene, &read(&r.dir.join(crate::rundir::SCENE_FILE))?)?;
+        outpath::write_atomic(levels, &read(&r.dir.join(crate::rundir::LEVELS_FILE))?)?;
         if r.dir.join(crate::rundir::TAPS_FILE).exists() {
-            crate::rundir::taps::write_gz(&r.dir, &dest.join(gz))?;
+            crate::rundir::taps::write_gz(&r.dir, &taps.abs)?;
         } else {
-            std::fs::copy(r.dir.join(gz), dest.join(gz))
-                .map_err(|e| failed("copy", &r.dir.join(gz), e))?;
+            outpath::write_atomic(taps, &read(&r.dir.join(gz))?)?;
         }
     }
     Ok(runs.len())
 }
 
-/// Figures (into `out/figures`) and summary (into `out`) from the runs under `from`.
+/// The targets of [`write_reports`] under `out`, checked: the figures directory, summary.md,
+/// summary.json (every figure file in the directory checked too).
+pub fn report_targets(
+    out: &Path,
+) -> Result<(outpath::Target, outpath::Target, outpath::Target), RunError> {
+    let out_t = outpath::dir_target(out, "--out")?;
+    let fig_t = outpath::dir_target(&out.join("figures"), "--out")?;
+    for n in figures::output_names() {
+        fig_t.file_in(n, "--out")?;
+    }
+    let md_t = out_t.file_in("summary.md", "--out")?;
+    let json_t = out_t.file_in("summary.json", "--out")?;
+    Ok((fig_t, md_t, json_t))
+}
+
+/// Figures (into `out/figures`) and summary (into `out`) from the runs under `from`. Every
+/// output path is checked before the runs are read.
 pub fn write_reports(from: &Path, out: &Path) -> Result<Vec<PathBuf>, RunError> {
-    let runs = report::load_runs(from)?;
-    let files = figures::write_all(&runs, &out.join("figures")).map_err(RunError::Failed)?;
-    let (title, prov) = provenance(from, &runs)?;
-    let s = summary::summarise_runs(&runs, &title, prov);
+    write_reports_with(from, out, false)
+}
+
+/// [`write_reports`]; with `partial`, a set of runs with problems ([`report::RunProblem`]) is
+/// drawn as a draft instead of refused: "PARTIAL DRAFT" on every figure and atop the summary,
+/// the problems in its provenance and in summary.json's `partial`.
+pub fn write_reports_with(
+    from: &Path,
+    out: &Path,
+    partial: bool,
+) -> Result<Vec<PathBuf>, RunError> {
+    let (fig_t, md_t, json_t) = report_targets(out)?;
+    let (runs, problems) = if partial {
+        let l = report::load_runs_checked(from)?;
+        report::note_not_in_plan(from, &l.not_in_plan);
+        (l.runs, l.problems)
+    } else {
+        (report::load_runs(from)?, Vec::new())
+    };
+    let banner = (!problems.is_empty()).then(|| {
+        format!(
+            "PARTIAL DRAFT ({} problems): {}",
+            problems.len(),
+            report::problems_line(&problems)
+        )
+    });
+    let files = figures::write_all(&runs, &fig_t, banner.as_deref())?;
+    let (title, mut prov) = provenance(from, &runs)?;
+    let title = match &banner {
+        Some(_) => {
+            prov.push(("partial".into(), report::problems_line(&problems)));
+            format!("PARTIAL DRAFT: {title}")
+        }
+        None => title,
+    };
+    let mut s = summary::summarise_runs(&runs, &title, prov);
+    s.partial = problems.iter().map(|p| p.to_string()).collect();
     let md = summary::to_markdown(&s);
-    std::fs::write(out.join("summary.md"), md)
-        .map_err(|e| RunError::Failed(format!("cannot write summary.md: {e}")))?;
+    outpath::write_atomic(&md_t, md.as_bytes())?;
     let json = serde_json::to_string_pretty(&s).expect("summary serialises");
-    std::fs::write(out.join("summary.json"), format!("{json}\n"))
-        .map_err(|e| RunError::Failed(format!("cannot write summary.json: {e}")))?;
+    outpath::write_atomic(&json_t, format!("{json}\n").as_bytes())?;
     Ok(files)
 }
 

@@ -1019,7 +1019,7 @@ fn finite_in(key: &str, v: f64, lo: f64, hi: f64, hi_is: &str) -> Result<(), Sce
 }
 
 /// A string value from a file as a message shows it: quoted, and cut after 40 characters.
-fn clip(s: &str) -> String {
+pub fn clip(s: &str) -> String {
     if s.chars().count() <= 40 {
         format!("{s:?}")
     } else {

@@ -142,12 +142,16 @@ impl Manifest {
     }
 
     pub fn write(&self, dir: &Path) -> Result<(), String> {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-        let path = dir.join(MANIFEST_FILE);
+        let t = crate::outpath::dir_target(dir, "--out").map_err(|e| e.to_string())?;
+        self.write_to(&t).map_err(|e| e.to_string())
+    }
+
+    /// Write the plan into the checked directory target `dir` (created if missing), atomically.
+    pub fn write_to(&self, dir: &crate::outpath::Target) -> Result<(), RunError> {
+        let path = dir.file_in(MANIFEST_FILE, "--out")?;
+        crate::outpath::create_dirs(dir)?;
         let text = serde_json::to_string_pretty(self).expect("plan serialises");
-        std::fs::write(&path, format!("{text}\n"))
-            .map_err(|e| format!("cannot write {}: {e}", path.display()))
+        crate::outpath::write_atomic(&path, format!("{text}\n").as_bytes())
     }
 
     /// Each run's pile (1 where the manifest records none), by run name.

@@ -795,3 +795,458 @@ fn a_full_stdout_is_an_error_line_not_a_panic() {
     assert!(err.contains("cannot write to standard output"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
 }
+
+/// A finished tiny run with states stored every 2 taps (for export and render).
+fn finished_run_with_states(root: &Path) -> PathBuf {
+    let run = root.join("template");
+    let o = bin()
+        .args([
+            "run",
+            "--preset",
+            "tiny",
+            "--states-every",
+            "2",
+            "--quiet",
+            "--out",
+        ])
+        .arg(&run)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    run
+}
+
+/// A finished tiny sweep (one shape) with its figures (for figures and reproduce).
+fn finished_sweep(root: &Path) -> PathBuf {
+    let sweep = root.join("sweep");
+    let o = bin()
+        .args([
+            "reproduce",
+            "--preset",
+            "tiny",
+            "--shapes",
+            "4",
+            "--realizations",
+            "0",
+        ])
+        .args(["--quiet", "--jobs", "1", "--out"])
+        .arg(&sweep)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    sweep
+}
+
+/// Copy a directory tree (regular files and directories only).
+fn copy_tree(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        if e.file_type().unwrap().is_dir() {
+            copy_tree(&e.path(), &to.join(e.file_name()));
+        } else {
+            std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
+        }
+    }
+}
+
+/// What a special node in an output case is.
+#[derive(Clone, Copy, Debug)]
+enum Node {
+    Fifo,
+    Socket,
+    LinkToDevNull,
+    /// A character device made for the test (mknod; only as root).
+    Device,
+    Directory,
+}
+
+/// Make `node` at `p`; false when it cannot be made here (a device when not root).
+fn make_node(node: Node, p: &Path, keep: &mut Vec<std::os::unix::net::UnixListener>) -> bool {
+    use std::os::unix::ffi::OsStrExt;
+    std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+    let c = std::ffi::CString::new(p.as_os_str().as_bytes()).unwrap();
+    match node {
+        Node::Fifo => unsafe { libc::mkfifo(c.as_ptr(), 0o644) == 0 },
+        Node::Socket => match std::os::unix::net::UnixListener::bind(p) {
+            Ok(l) => {
+                keep.push(l);
+                true
+            }
+            Err(_) => false,
+        },
+        Node::LinkToDevNull => std::os::unix::fs::symlink("/dev/null", p).is_ok(),
+        // The device numbers of /dev/null (1, 3): harmless if anything wrote to it.
+        Node::Device => unsafe {
+            libc::geteuid() == 0
+                && libc::mknod(c.as_ptr(), libc::S_IFCHR | 0o644, libc::makedev(1, 3)) == 0
+        },
+        Node::Directory => std::fs::create_dir(p).is_ok(),
+    }
+}
+
+/// Outputs never replace what they must not: every writing command, pointed at a FIFO, a
+/// socket, a symlink to /dev/null, a character device or a directory, is refused with exit
+/// 2 and one line — before any work — and the node is still what it was (type, device
+/// number, link target); so is every file of the directories involved.
+#[test]
+fn special_nodes_as_outputs_are_refused_and_left_as_they_were() {
+    let root = scratch("special-outputs");
+    let run = finished_run_with_states(&root);
+    let sweep = finished_sweep(&root);
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let mut made = 0;
+    let mut keep = Vec::new();
+    for node in [
+        Node::Fifo,
+        Node::Socket,
+        Node::LinkToDevNull,
+        Node::Device,
+        Node::Directory,
+    ] {
+        // (command, where the node goes, args with {node})
+        let cases: Vec<(&str, PathBuf, Vec<String>)> = vec![
+            (
+                "export --xyz",
+                root.join(format!("{node:?}/out.xyz")),
+                vec!["export".into(), s(&run), "--xyz".into(), "{node}".into()],
+            ),
+            (
+                "render --out",
+                root.join(format!("{node:?}/pic.png")),
+                vec!["render".into(), s(&run), "--out".into(), "{node}".into()],
+            ),
+            (
+                "render --movie --out",
+                root.join(format!("{node:?}/movie.png")),
+                vec![
+                    "render".into(),
+                    s(&run),
+                    "--movie".into(),
+                    "--tap".into(),
+                    "2".into(),
+                    "--frames".into(),
+                    "2".into(),
+                    "--out".into(),
+                    "{node}".into(),
+                ],
+            ),
+            (
+                "figures: fig1.svg",
+                root.join(format!("{node:?}/figs/figures/fig1.svg")),
+                vec![
+                    "figures".into(),
+                    "--from".into(),
+                    s(&sweep),
+                    "--out".into(),
+                    s(&root.join(format!("{node:?}/figs"))),
+                ],
+            ),
+            (
+                "figures: summary.md",
+                root.join(format!("{node:?}/figs2/summary.md")),
+                vec![
+                    "figures".into(),
+                    "--from".into(),
+                    s(&sweep),
+                    "--out".into(),
+                    s(&root.join(format!("{node:?}/figs2"))),
+                ],
+            ),
+            (
+                "reproduce: sweep.json",
+                root.join(format!("{node:?}/rep/sweep.json")),
+                vec![
+                    "reproduce".into(),
+                    "--preset".into(),
+                    "tiny".into(),
+                    "--shapes".into(),
+                    "4".into(),
+                    "--realizations".into(),
+                    "0".into(),
+                    "--quiet".into(),
+                    "--out".into(),
+                    s(&root.join(format!("{node:?}/rep"))),
+                ],
+            ),
+            (
+                "tradeoff: tradeoff.md",
+                root.join(format!("{node:?}/tr/tradeoff.md")),
+                vec![
+                    "tradeoff".into(),
+                    "--quick".into(),
+                    "--quiet".into(),
+                    "--out".into(),
+                    s(&root.join(format!("{node:?}/tr"))),
+                ],
+            ),
+        ];
+        for (what, at, args) in cases {
+            if !make_node(node, &at, &mut keep) {
+                println!("{what}: {node:?} row skipped: cannot make one here (not root)");
+                continue;
+            }
+            made += 1;
+            let args: Vec<String> = args.iter().map(|a| a.replace("{node}", &s(&at))).collect();
+            let name = format!("{what} at a {node:?}");
+            common::refusal::expect_refused_watching(
+                bin(),
+                &name,
+                at.parent().unwrap(),
+                &[&at, &run, &sweep],
+                &args,
+                2,
+                "",
+            );
+        }
+    }
+    assert!(made >= 28, "only {made} rows could be made");
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+/// Outputs never land in a run's own files: a run-owned name, anything under a run's states/,
+/// or a run directory as another command's --out is refused with exit 2; the run unchanged.
+/// Files of the user's beside a run stay allowed (the last rows).
+#[test]
+fn run_owned_targets_are_refused_and_the_run_left_as_it_was() {
+    let root = scratch("run-owned");
+    let run = finished_run_with_states(&root);
+    let r = run.to_str().unwrap().to_string();
+    let a = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<String>>();
+    let j = |f: &str| format!("{r}/{f}");
+    let rows: Vec<(&str, Vec<String>, &str)> = vec![
+        (
+            "xyz over taps.csv",
+            a(&["export", &r, "--xyz", &j("taps.csv")]),
+            "belongs to the run",
+        ),
+        (
+            "xyz over checkpoint.bin",
+            a(&["export", &r, "--xyz", &j("checkpoint.bin")]),
+            "belongs to the run",
+        ),
+        (
+            "xyz over run.json",
+            a(&["export", &r, "--xyz", &j("run.json")]),
+            "belongs to the run",
+        ),
+        (
+            "xyz over scene.toml",
+            a(&["export", &r, "--xyz", &j("scene.toml")]),
+            "belongs to the run",
+        ),
+        (
+            "xyz over states/index.csv",
+            a(&["export", &r, "--xyz", &j("states/index.csv")]),
+            "belongs to the run",
+        ),
+        (
+            "xyz into states/",
+            a(&["export", &r, "--xyz", &j("states/new.xyz")]),
+            "belongs to the run",
+        ),
+        (
+            "render into states/",
+            a(&["render", &r, "--out", &j("states/x.png")]),
+            "belongs to the run",
+        ),
+        (
+            "render over levels.csv",
+            a(&["render", &r, "--out", &j("levels.svg")]),
+            "",
+        ),
+        (
+            "figures into the run itself",
+            a(&["figures", "--from", &r]),
+            "directory of one run",
+        ),
+        (
+            "figures --out the run",
+            a(&["figures", "--from", &r, "--out", &r]),
+            "directory of one run",
+        ),
+        (
+            "tradeoff into states/",
+            a(&["tradeoff", "--quick", "--out", &j("states")]),
+            "inside the run",
+        ),
+        (
+            "tradeoff --out the run",
+            a(&["tradeoff", "--quick", "--out", &r]),
+            "directory of one run",
+        ),
+        (
+            "reproduce --out the run",
+            a(&["reproduce", "--preset", "tiny", "--out", &r]),
+            "directory of one run",
+        ),
+        (
+            "reproduce into states/",
+            a(&["reproduce", "--preset", "tiny", "--out", &j("states/x")]),
+            "inside the run",
+        ),
+        (
+            "slurm --out the run",
+            a(&["slurm", "--preset", "tiny", "--out", &r]),
+            "directory of one run",
+        ),
+        (
+            "run --out states/",
+            a(&["run", "--preset", "tiny", "--out", &j("states")]),
+            "inside the run",
+        ),
+        (
+            "run --out states/x",
+            a(&["run", "--preset", "tiny", "--out", &j("states/x")]),
+            "inside the run",
+        ),
+    ];
+    for (name, args, needle) in rows {
+        if needle.is_empty() {
+            // Allowed: a picture of the user's beside the run (not a run file).
+            let o = bin().args(&args).output().unwrap();
+            assert!(
+                o.status.success(),
+                "{name}: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+            std::fs::remove_file(j("levels.svg")).unwrap();
+            continue;
+        }
+        common::refusal::expect_refused_watching(bin(), name, &run, &[], &args, 2, needle);
+    }
+    let o = bin()
+        .args(["export", &r, "--xyz", &j("states.xyz")])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+/// Path mistakes are exit 2 in every command (a missing directory, a path through a file,
+/// /proc), with nothing created.
+#[test]
+fn path_mistakes_exit_2_in_every_command() {
+    let root = scratch("path-mistakes");
+    let run = finished_run_with_states(&root);
+    let sweep = finished_sweep(&root);
+    let r = run.to_str().unwrap().to_string();
+    let sw = sweep.to_str().unwrap().to_string();
+    std::fs::write(root.join("afile"), "x").unwrap();
+    let f = root.join("afile").to_str().unwrap().to_string();
+    let a = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<String>>();
+    let nodir = format!("{}/nodir/x.png", root.display());
+    let rows: Vec<(&str, Vec<String>, &str)> = vec![
+        (
+            "render into a missing dir",
+            a(&["render", &r, "--out", &nodir]),
+            "does not exist",
+        ),
+        (
+            "export into a missing dir",
+            a(&["export", &r, "--xyz", &nodir.replace(".png", ".xyz")]),
+            "does not exist",
+        ),
+        (
+            "render through a file",
+            a(&["render", &r, "--out", &format!("{f}/x.png")]),
+            "not a directory",
+        ),
+        (
+            "figures --out /proc/x",
+            a(&["figures", "--from", &sw, "--out", "/proc/polytap-x"]),
+            "/proc/polytap-x",
+        ),
+        (
+            "figures --out through a file",
+            a(&["figures", "--from", &sw, "--out", &format!("{f}/o")]),
+            "not a directory",
+        ),
+        (
+            "tradeoff --out /proc/x",
+            a(&["tradeoff", "--quick", "--out", "/proc/polytap-x"]),
+            "/proc/polytap-x",
+        ),
+        (
+            "reproduce --out /proc/x",
+            a(&[
+                "reproduce",
+                "--preset",
+                "tiny",
+                "--shapes",
+                "4",
+                "--realizations",
+                "0",
+                "--out",
+                "/proc/polytap-x",
+            ]),
+            "/proc/polytap-x",
+        ),
+        (
+            "reproduce --out a file",
+            a(&["reproduce", "--preset", "tiny", "--out", &f]),
+            "not a directory",
+        ),
+        (
+            "run --out a file",
+            a(&["run", "--preset", "tiny", "--out", &f]),
+            "",
+        ),
+    ];
+    for (name, args, needle) in rows {
+        common::refusal::expect_refused_watching(bin(), name, &root, &[], &args, 2, needle);
+    }
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+/// `--out new/.` and `--out x/../new/.` name the directory `new` (they were refused with "No
+/// such file").
+#[test]
+fn dot_and_dot_dot_in_a_new_out_are_accepted() {
+    let root = scratch("dots");
+    std::fs::create_dir(root.join("x")).unwrap();
+    for (out, made) in [("new/.", "new"), ("x/../new2/.", "new2")] {
+        let o = bin()
+            .current_dir(&root)
+            .args(["run", "--preset", "tiny", "--quiet", "--out", out])
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "{out}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(root.join(made).join("run.json").is_file(), "{out}");
+    }
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+/// A full or closed stderr is not a panic: the error is lost, the exit code still says 2.
+#[test]
+fn a_full_or_closed_stderr_is_not_a_panic() {
+    use std::os::unix::process::CommandExt;
+    let root = scratch("stderr");
+    let out = root.join("o");
+    if let Ok(full) = std::fs::OpenOptions::new().write(true).open("/dev/full") {
+        let o = bin()
+            .args(["run", "--preset", "nope", "--out"])
+            .arg(&out)
+            .stderr(full)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "stderr on /dev/full");
+    }
+    let mut c = bin();
+    c.args(["run", "--preset", "nope", "--out"]).arg(&out);
+    // SAFETY: close(2) in the child before exec; async-signal-safe.
+    unsafe {
+        c.pre_exec(|| {
+            libc::close(2);
+            Ok(())
+        });
+    }
+    let o = c.output().unwrap();
+    assert_eq!(o.status.code(), Some(2), "stderr closed");
+    assert!(!out.exists());
+    let _ = std::fs::remove_dir_all(&root);
+}

@@ -16,7 +16,9 @@
 //! Only shapes present in the data are drawn; a figure with nothing to show says so in place.
 
 use super::{LevelRow, Role, RunData, register_font};
+use crate::outpath::{self, Target};
 use crate::protocol::schedule::Branch;
+use crate::rundir::RunError;
 use crate::shape::ShapeKind;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -54,24 +56,67 @@ const UP: RGBColor = RGBColor(0, 0, 230);
 const X_LABEL: &str = "Γ  (tap intensity v₀ in units of √(rg))";
 const Y_LABEL: &str = "φ  (packing fraction)";
 
-/// Write SVG and PNG of one figure drawn by `$draw(&root, data)`.
+/// Draw one figure by `$draw(&root, data)` as SVG and PNG, in memory, and write both
+/// atomically into the directory target `$dir` as `$name.svg` and `$name.png`.
 macro_rules! save_both {
-    ($stem:expr, $size:expr, $draw:ident, $data:expr) => {{
-        let svg = $stem.with_extension("svg");
+    ($dir:expr, $banner:expr, $name:expr, $size:expr, $draw:ident, $data:expr) => {{
+        let mut svg = String::new();
         {
-            let root = SVGBackend::new(&svg, $size).into_drawing_area();
-            root.fill(&WHITE).map_err(err)?;
-            $draw(&root, $data)?;
-            root.present().map_err(err)?;
+            let root = SVGBackend::with_string(&mut svg, $size).into_drawing_area();
+            root.fill(&WHITE).map_err(err).map_err(RunError::Failed)?;
+            $draw(&root, $data).map_err(RunError::Failed)?;
+            mark(&root, $banner).map_err(RunError::Failed)?;
+            root.present().map_err(err).map_err(RunError::Failed)?;
         }
-        let png = $stem.with_extension("png");
+        let t = $dir.file_in(format!("{}.svg", $name), "--out")?;
+        outpath::write_atomic(&t, svg.as_bytes())?;
+        let (w, h): (u32, u32) = $size;
+        let mut rgb = vec![0u8; 3 * w as usize * h as usize];
         {
-            let root = BitMapBackend::new(&png, $size).into_drawing_area();
-            root.fill(&WHITE).map_err(err)?;
-            $draw(&root, $data)?;
-            root.present().map_err(err)?;
+            let root = BitMapBackend::with_buffer(&mut rgb, $size).into_drawing_area();
+            root.fill(&WHITE).map_err(err).map_err(RunError::Failed)?;
+            $draw(&root, $data).map_err(RunError::Failed)?;
+            mark(&root, $banner).map_err(RunError::Failed)?;
+            root.present().map_err(err).map_err(RunError::Failed)?;
         }
+        let t = $dir.file_in(format!("{}.png", $name), "--out")?;
+        outpath::write_atomic(&t, &png_bytes(&rgb, $size).map_err(RunError::Failed)?)?;
     }};
+}
+
+/// A draft's banner across the top of a figure (`figures --partial`): nothing when `None`.
+fn mark<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, banner: Option<&str>) -> R {
+    let Some(b) = banner else {
+        return Ok(());
+    };
+    let style = ("sans-serif", 20).into_font().color(&RED);
+    root.draw(&Text::new(b.to_string(), (8, 4), style))
+        .map_err(err)
+}
+
+/// An RGB image (8 bits a channel, rows top to bottom) as PNG bytes.
+pub fn png_bytes(rgb: &[u8], size: (u32, u32)) -> Result<Vec<u8>, String> {
+    let mut bytes = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut bytes, size.0, size.1);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        let mut w = enc.write_header().map_err(|e| e.to_string())?;
+        w.write_image_data(rgb).map_err(|e| e.to_string())?;
+        w.finish().map_err(|e| e.to_string())?;
+    }
+    Ok(bytes)
+}
+
+/// The file names [`write_all`] writes into its directory (checked before any work).
+pub fn output_names() -> Vec<String> {
+    let mut v = Vec::new();
+    for i in 1..=6 {
+        for ext in ["csv", "svg", "png"] {
+            v.push(format!("fig{i}.{ext}"));
+        }
+    }
+    v
 }
 
 /// The runs each figure shows: the coarse runs (one per shape; an ensemble of K > 1 piles as
@@ -209,32 +254,40 @@ pub fn csvs(runs: &[RunData]) -> Vec<(String, String)> {
     ]
 }
 
-/// Every figure into `out` (fig1.svg, fig1.png, fig1.csv, …); the files written.
-pub fn write_all(runs: &[RunData], out: &Path) -> Result<Vec<PathBuf>, String> {
+/// Every figure into the directory target `out` (fig1.svg, fig1.png, fig1.csv, …; see
+/// [`output_names`]), each file written atomically; the files written.
+/// With `banner`, every figure carries it across its top (a partial draft's problems).
+pub fn write_all(
+    runs: &[RunData],
+    out: &Target,
+    banner: Option<&str>,
+) -> Result<Vec<PathBuf>, RunError> {
     register_font();
-    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    outpath::create_dirs(out)?;
     let mut files = Vec::new();
     for (name, text) in csvs(runs) {
-        let p = out.join(format!("{name}.csv"));
-        std::fs::write(&p, text).map_err(|e| format!("cannot write {}: {e}", p.display()))?;
-        files.push(p);
+        let t = out.file_in(format!("{name}.csv"), "--out")?;
+        outpath::write_atomic(&t, text.as_bytes())?;
+        files.push(t.shown);
     }
     let sets = Sets::of(runs);
     let coarse = sets.coarse(|_| true);
-    save_both!(out.join("fig1"), (1400, 1000), draw_fig1, &sets.fig1());
+    save_both!(out, banner, "fig1", (1400, 1000), draw_fig1, &sets.fig1());
     save_both!(
-        out.join("fig2"),
+        out,
+        banner,
+        "fig2",
         (1100, 800),
         draw_fig2,
         &phi_min_table(&coarse)
     );
-    save_both!(out.join("fig3"), (1600, 1200), draw_fig3, &sets.fig3());
-    save_both!(out.join("fig4"), (1500, 700), draw_fig4, &sets.fig4());
-    save_both!(out.join("fig5"), (1600, 1200), draw_fig5, &coarse);
-    save_both!(out.join("fig6"), (1600, 1200), draw_fig6, &coarse);
+    save_both!(out, banner, "fig3", (1600, 1200), draw_fig3, &sets.fig3());
+    save_both!(out, banner, "fig4", (1500, 700), draw_fig4, &sets.fig4());
+    save_both!(out, banner, "fig5", (1600, 1200), draw_fig5, &coarse);
+    save_both!(out, banner, "fig6", (1600, 1200), draw_fig6, &coarse);
     for i in 1..=6 {
-        files.push(out.join(format!("fig{i}.svg")));
-        files.push(out.join(format!("fig{i}.png")));
+        files.push(out.shown.join(format!("fig{i}.svg")));
+        files.push(out.shown.join(format!("fig{i}.png")));
     }
     Ok(files)
 }

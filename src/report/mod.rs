@@ -147,10 +147,104 @@ pub fn load_run(dir: &Path, role: Role, pile: u32) -> Result<RunData, RunError> 
     })
 }
 
+/// What makes a set of runs unfit to decide the paper's claims: `figures` and `collect` refuse
+/// such a set; `figures --partial` draws it as a draft with every problem printed on it.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RunProblem {
+    /// Its taps.csv does not hold exactly the taps 1..=total of its schedule.
+    Unfinished {
+        name: String,
+        done: usize,
+        total: u64,
+    },
+    /// The same configuration (scene) as an earlier run: one pile counted twice.
+    Duplicate { name: String, of: String },
+    /// Its run.json cannot be read (the run may resume; it is not known finished).
+    RunJsonUnreadable { name: String, why: String },
+    /// A run the plan lists with no run directory.
+    MissingFromPlan { name: String },
+}
+
+impl std::fmt::Display for RunProblem {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunProblem::Unfinished { name, done, total } => {
+                write!(f, "{name} is unfinished ({done} of {total} taps)")
+            }
+            RunProblem::Duplicate { name, of } => {
+                write!(f, "{name} is the same scene as {of} (a pile counted twice)")
+            }
+            RunProblem::RunJsonUnreadable { name, why } => {
+                write!(
+                    f,
+                    "{name}: run.json is unreadable ({})",
+                    crate::scene::clip(why)
+                )
+            }
+            RunProblem::MissingFromPlan { name } => {
+                write!(f, "{name} is in the sweep's plan but has no run directory")
+            }
+        }
+    }
+}
+
+/// The runs under `from` and what is wrong with them as a set (see [`load_runs_checked`]).
+pub struct Loaded {
+    pub runs: Vec<RunData>,
+    pub problems: Vec<RunProblem>,
+    /// Run directories the sweep's plan does not list (left over from another plan, or copied
+    /// in): left out of the set, not a problem of it.
+    pub not_in_plan: Vec<String>,
+}
+
+/// The problems as one line: the first three, then "and K more".
+pub fn problems_line(problems: &[RunProblem]) -> String {
+    let mut s: Vec<String> = problems.iter().take(3).map(|p| p.to_string()).collect();
+    if problems.len() > 3 {
+        s.push(format!("and {} more", problems.len() - 3));
+    }
+    s.join("; ")
+}
+
+/// [`load_runs_checked`], refusing a set with any [`RunProblem`] (an input error naming the
+/// first three).
+pub fn load_runs(from: &Path) -> Result<Vec<RunData>, RunError> {
+    let l = load_runs_checked(from)?;
+    note_not_in_plan(from, &l.not_in_plan);
+    if l.problems.is_empty() {
+        Ok(l.runs)
+    } else {
+        Err(RunError::Input(format!(
+            "{}: not a finished set of runs: {} (figures are drawn from finished runs only; `polytap figures --partial` draws a marked draft)",
+            from.display(),
+            problems_line(&l.problems)
+        )))
+    }
+}
+
+/// One `note:` line on stderr for the run directories left out as not in the plan.
+pub fn note_not_in_plan(from: &Path, names: &[String]) {
+    if !names.is_empty() {
+        warn!(
+            "note: {} not in {}'s plan (sweep.json), left out: {}",
+            if names.len() == 1 {
+                "a run directory is"
+            } else {
+                "run directories are"
+            },
+            from.display(),
+            names.join(", ")
+        );
+    }
+}
+
 /// The run directories under `from`: `from/runs/*` if it exists (a `reproduce` output), else
 /// the subdirectories of `from` that hold a run, else `from` itself if it is one. Sorted by
-/// name.
-pub fn load_runs(from: &Path) -> Result<Vec<RunData>, RunError> {
+/// name. With a plan (`from/sweep.json`) only its runs are loaded (the others are listed in
+/// `not_in_plan`). Each run is checked: finished (taps 1..=total), not a duplicate (equal
+/// config hash), run.json readable where there is one; what fails is listed in `problems`,
+/// the run kept (a duplicate is left out).
+pub fn load_runs_checked(from: &Path) -> Result<Loaded, RunError> {
     let base = if from.join("runs").is_dir() {
         from.join("runs")
     } else {
@@ -179,27 +273,83 @@ pub fn load_runs(from: &Path) -> Result<Vec<RunData>, RunError> {
     let manifest = crate::sweep::Manifest::read(from).map_err(RunError::Input)?;
     let roles = manifest.as_ref().map(|m| m.roles());
     let piles = manifest.as_ref().map(|m| m.piles());
-    dirs.iter()
-        .map(|d| {
-            let name = d
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            let role = match &roles {
-                Some(r) => r.get(&name).copied().unwrap_or(Role::Coarse),
-                None => match name.rsplit_once("-fine-").and_then(|(_, k)| k.parse().ok()) {
-                    Some(k) => Role::Fine(k),
-                    None => Role::Coarse,
-                },
+    let name_of = |d: &Path| {
+        d.file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    };
+    let mut problems = Vec::new();
+    let mut not_in_plan = Vec::new();
+    if let Some(r) = &roles {
+        for name in r.keys() {
+            if !dirs.iter().any(|d| name_of(d) == *name) {
+                problems.push(RunProblem::MissingFromPlan { name: name.clone() });
+            }
+        }
+        dirs.retain(|d| {
+            let name = name_of(d);
+            let planned = r.contains_key(&name);
+            if !planned {
+                not_in_plan.push(name);
+            }
+            planned
+        });
+    }
+    let mut runs: Vec<RunData> = Vec::new();
+    let mut seen: Vec<(String, String)> = Vec::new();
+    for d in &dirs {
+        let name = name_of(d);
+        let role = match &roles {
+            Some(r) => r.get(&name).copied().unwrap_or(Role::Coarse),
+            None => match name.rsplit_once("-fine-").and_then(|(_, k)| k.parse().ok()) {
+                Some(k) => Role::Fine(k),
+                None => Role::Coarse,
+            },
+        };
+        let pile = match &piles {
+            Some(p) => p.get(&name).copied().unwrap_or(1),
+            None => name
+                .rsplit_once("-p")
+                .and_then(|(_, k)| k.parse().ok())
+                .unwrap_or(1),
+        };
+        let run = load_run(d, role, pile)?;
+        let hash = rundir::config_hash(&run.scene);
+        if let Some((of, _)) = seen.iter().find(|(_, h)| *h == hash) {
+            problems.push(RunProblem::Duplicate {
+                name,
+                of: of.clone(),
+            });
+            continue;
+        }
+        seen.push((name.clone(), hash));
+        let total = run.scene.schedule().total_taps();
+        let complete =
+            run.taps.len() as u64 == total && run.taps.iter().zip(1u64..).all(|(t, k)| t.tap == k);
+        if !complete {
+            problems.push(RunProblem::Unfinished {
+                name: name.clone(),
+                done: run.taps.len(),
+                total,
+            });
+        }
+        let rj = d.join(rundir::RUN_FILE);
+        if rj.exists() {
+            let why = match std::fs::read_to_string(&rj) {
+                Ok(t) => serde_json::from_str::<serde_json::Value>(&t)
+                    .err()
+                    .map(|e| e.to_string()),
+                Err(e) => Some(e.to_string()),
             };
-            let pile = match &piles {
-                Some(p) => p.get(&name).copied().unwrap_or(1),
-                None => name
-                    .rsplit_once("-p")
-                    .and_then(|(_, k)| k.parse().ok())
-                    .unwrap_or(1),
-            };
-            load_run(d, role, pile)
-        })
-        .collect()
+            if let Some(why) = why {
+                problems.push(RunProblem::RunJsonUnreadable { name, why });
+            }
+        }
+        runs.push(run);
+    }
+    Ok(Loaded {
+        runs,
+        problems,
+        not_in_plan,
+    })
 }

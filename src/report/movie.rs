@@ -69,10 +69,11 @@ pub fn movie(req: &MovieRequest) -> Result<Movie, RunError> {
             )));
         }
     }
+    let target = crate::outpath::file_target(&req.out, "--out")?;
     let scene = rundir::read_scene(&req.run)?;
     match scene.scalar_kind() {
-        ScalarKind::Fixed => film::<Fx>(&scene, req),
-        ScalarKind::F64 => film::<f64>(&scene, req),
+        ScalarKind::Fixed => film::<Fx>(&scene, req, &target),
+        ScalarKind::F64 => film::<f64>(&scene, req, &target),
     }
 }
 
@@ -91,7 +92,11 @@ struct Shot {
     time: f64,
 }
 
-fn film<S: Scalar>(scene: &ValidScene, req: &MovieRequest) -> Result<Movie, RunError> {
+fn film<S: Scalar>(
+    scene: &ValidScene,
+    req: &MovieRequest,
+    target: &crate::outpath::Target,
+) -> Result<Movie, RunError> {
     let rows = taps::read(&req.run)?;
     let Some(row) = rows.iter().find(|r| r.tap == req.tap && req.tap > 0) else {
         return Err(RunError::Input(match rows.last() {
@@ -206,18 +211,15 @@ fn film<S: Scalar>(scene: &ValidScene, req: &MovieRequest) -> Result<Movie, RunE
         }
         images.push(buf);
     }
-    let tmp = req.out.with_extension("movie.tmp");
+    // The temporary's path is absolute (ffmpeg never takes it for an option).
+    let staged = crate::outpath::Staged::create(target)?;
     let written = if req.out.extension().is_some_and(|e| e == "mp4") {
-        encode_mp4(&tmp, &images, size, req.fps)
+        encode_mp4(staged.path(), &images, size, req.fps)
     } else {
-        encode_apng(&tmp, &images, size, req.fps)
+        encode_apng(staged.path(), &images, size, req.fps)
     };
-    if let Err(e) =
-        written.and_then(|()| std::fs::rename(&tmp, &req.out).map_err(|e| e.to_string()))
-    {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(fail(e));
-    }
+    written.map_err(fail)?;
+    staged.commit()?;
     Ok(Movie {
         frames: shots.len(),
         steps: rec.steps,

@@ -173,13 +173,14 @@ pub fn render(
             out.display()
         )));
     }
+    let target = crate::outpath::file_target(out, "--out")?;
     let (scene, data) = match tap {
         Some(t) => stored(source, t)?,
         None => last_checkpoint(source)?,
     };
     match scene.scalar_kind() {
-        ScalarKind::Fixed => draw::<Fx>(&scene, &data, forces, colouring, out, ext),
-        ScalarKind::F64 => draw::<f64>(&scene, &data, forces, colouring, out, ext),
+        ScalarKind::Fixed => draw::<Fx>(&scene, &data, forces, colouring, &target, ext),
+        ScalarKind::F64 => draw::<f64>(&scene, &data, forces, colouring, &target, ext),
     }
 }
 
@@ -221,7 +222,7 @@ fn draw<S: Scalar>(
     data: &CheckpointData,
     forces: bool,
     colouring: Colouring,
-    out: &Path,
+    out: &crate::outpath::Target,
     ext: &str,
 ) -> Result<(), RunError> {
     let mut session = scene.session::<S>()?;
@@ -268,18 +269,26 @@ fn draw<S: Scalar>(
             view.force_unit
         ));
     }
-    let fail = |e: String| RunError::Failed(format!("cannot draw {}: {e}", out.display()));
+    let fail = |e: String| RunError::Failed(format!("cannot draw {}: {e}", out.shown.display()));
     let size = (size.0, size.1 + 28 * (lines.len() as u32 - 3));
-    if ext == "svg" {
-        let root = SVGBackend::new(out, size).into_drawing_area();
-        paint(&root, &frame, &view, &lines, 20, true).map_err(fail)?;
-        root.present().map_err(|e| fail(e.to_string()))?;
+    let bytes = if ext == "svg" {
+        let mut svg = String::new();
+        {
+            let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+            paint(&root, &frame, &view, &lines, 20, true).map_err(fail)?;
+            root.present().map_err(|e| fail(e.to_string()))?;
+        }
+        svg.into_bytes()
     } else {
-        let root = BitMapBackend::new(out, size).into_drawing_area();
-        paint(&root, &frame, &view, &lines, 20, true).map_err(fail)?;
-        root.present().map_err(|e| fail(e.to_string()))?;
-    }
-    Ok(())
+        let mut rgb = vec![0u8; 3 * size.0 as usize * size.1 as usize];
+        {
+            let root = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
+            paint(&root, &frame, &view, &lines, 20, true).map_err(fail)?;
+            root.present().map_err(|e| fail(e.to_string()))?;
+        }
+        super::figures::png_bytes(&rgb, size).map_err(fail)?
+    };
+    crate::outpath::write_atomic(out, &bytes)
 }
 
 /// The colour key, as the caption says it.

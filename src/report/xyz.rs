@@ -22,12 +22,12 @@
 
 use crate::rundir::RunError;
 use crate::rundir::states::{self, StoredState};
-use std::io::Write;
 use std::path::Path;
 
 /// Write every stored state of the run in `run` (or only the taps in `taps`) to `out`. The
 /// number of frames written.
 pub fn export(run: &Path, taps: Option<&[u64]>, out: &Path) -> Result<usize, RunError> {
+    let target = crate::outpath::file_target(out, "--xyz")?;
     let stored = states::read(run)?;
     let chosen: Vec<u64> = match taps {
         Some(t) => t.to_vec(),
@@ -55,20 +55,7 @@ pub fn export(run: &Path, taps: Option<&[u64]>, out: &Path) -> Result<usize, Run
     for f in &frames {
         text.push_str(&frame(f, width, height, r));
     }
-    let tmp = out.with_extension("xyz.tmp");
-    let written = std::fs::File::create(&tmp)
-        .and_then(|mut file| {
-            file.write_all(text.as_bytes())
-                .and_then(|()| file.sync_all())
-        })
-        .and_then(|()| std::fs::rename(&tmp, out));
-    if let Err(e) = written {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(RunError::Input(format!(
-            "cannot write {}: {e}; choose another --xyz",
-            out.display()
-        )));
-    }
+    crate::outpath::write_atomic(&target, text.as_bytes())?;
     Ok(frames.len())
 }
 

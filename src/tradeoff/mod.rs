@@ -1044,16 +1044,35 @@ fn probe_path(out: &Path, cell: &Cell) -> PathBuf {
     out.join("units").join(cell.id()).join("probes.json")
 }
 
-/// Write `text` to `path` with the project's atomic write (`checkpoint::write_atomic`: a
-/// temporary file, fsync, rename), creating the directory first: a kill leaves either the
-/// whole file or none.
+/// Write `text` to `path` atomically through [`crate::outpath`] (a temporary created
+/// exclusively beside it, fsync, the target checked again, rename), creating the directory
+/// first: a kill leaves either the whole file or none.
 pub(crate) fn write_atomic(path: &Path, text: &str) -> Result<(), RunError> {
-    let fail =
-        |e: std::io::Error| RunError::Failed(format!("cannot write {}: {e}", path.display()));
-    if let Some(d) = path.parent() {
-        std::fs::create_dir_all(d).map_err(fail)?;
-    }
-    crate::state::checkpoint::write_atomic(path, text.as_bytes()).map_err(fail)
+    write_bytes(path, text.as_bytes())
+}
+
+/// [`write_atomic`] for bytes.
+pub(crate) fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), RunError> {
+    let (dir, name) = match (path.parent(), path.file_name()) {
+        (Some(d), Some(n)) => (d, n),
+        _ => {
+            return Err(RunError::Input(format!(
+                "{} is not a file path",
+                path.display()
+            )));
+        }
+    };
+    let d = crate::outpath::dir_target(
+        if dir.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            dir
+        },
+        "--out",
+    )?;
+    let t = d.file_in(name, "--out")?;
+    crate::outpath::create_dirs(&d)?;
+    crate::outpath::write_atomic(&t, bytes)
 }
 
 fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<Option<T>, RunError> {
@@ -1093,6 +1112,18 @@ pub fn run(
     progress: &Progress,
 ) -> Result<Option<Tradeoff>, RunError> {
     design.validate().map_err(RunError::Input)?;
+    // Every output file checked before any work (a refusal costs nothing).
+    let out_t = crate::outpath::dir_target(out, "--out")?;
+    for name in [
+        "design.json",
+        "tradeoff.json",
+        "tradeoff.csv",
+        "tradeoff.md",
+        "pareto.svg",
+        "pareto.png",
+    ] {
+        out_t.file_in(name, "--out")?;
+    }
     claim_directory(design, out)?;
     let mut pending = pending_work(design, out)?;
     // Costliest first (taps per unit over δt: the steady-state piles, then the finest δt), so
@@ -1122,7 +1153,7 @@ pub fn run(
             match do_work(design, out, pending[i]) {
                 Ok(what) => {
                     if !progress.quiet {
-                        eprintln!(
+                        warn!(
                             "{} [{}/{total}] {what} [{:.0} s]",
                             progress.label,
                             i + 1,

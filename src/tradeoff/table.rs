@@ -1005,15 +1005,20 @@ pub fn plot(t: &Tradeoff, stem: &Path) -> Result<(), String> {
             .map_err(e)?;
         Ok(())
     }
-    let svg = stem.with_extension("svg");
+    let mut svg = String::new();
     {
-        let root = SVGBackend::new(&svg, (1300, 900)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, (1300, 900)).into_drawing_area();
         draw(&root, t, &pts)?;
         root.present().map_err(|e| e.to_string())?;
     }
-    let png = stem.with_extension("png");
-    let root = BitMapBackend::new(&png, (1300, 900)).into_drawing_area();
-    draw(&root, t, &pts)?;
-    root.present().map_err(|e| e.to_string())?;
+    super::write_bytes(&stem.with_extension("svg"), svg.as_bytes()).map_err(|e| e.to_string())?;
+    let mut rgb = vec![0u8; 3 * 1300 * 900];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, (1300, 900)).into_drawing_area();
+        draw(&root, t, &pts)?;
+        root.present().map_err(|e| e.to_string())?;
+    }
+    let png = crate::report::figures::png_bytes(&rgb, (1300, 900))?;
+    super::write_bytes(&stem.with_extension("png"), &png).map_err(|e| e.to_string())?;
     Ok(())
 }

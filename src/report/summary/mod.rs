@@ -37,6 +37,10 @@ pub struct Summary {
     /// which `polytap figures --from DIR` regenerates it from).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub source: Option<String>,
+    /// Why this is a draft (`figures --partial`: unfinished, duplicated, unreadable or
+    /// unplanned runs); empty for a finished set, and then not written.
+    #[serde(skip_serializing_if = "Vec::is_empty", default)]
+    pub partial: Vec<String>,
 }
 
 /// The summary of a set of runs.
@@ -75,5 +79,6 @@ pub fn summarise_runs(runs: &[RunData], title: &str, provenance: Vec<(String, St
         claims,
         left_out,
         source: None,
+        partial: Vec::new(),
     }
 }
