@@ -277,7 +277,8 @@ impl SweepArgs {
             None => None,
             Some(s) => Some(crate::config::SolverKind::parse(s).ok_or_else(|| {
                 format!(
-                    "--solver {s:?} is not a solver (allowed: {})",
+                    "--solver {} is not a solver (allowed: {})",
+                    crate::scene::clip(s),
                     crate::config::SOLVER_KINDS_ALLOWED
                 )
             })?),
@@ -420,7 +421,8 @@ const MAX_WALL_SECS: u64 = 366 * 86_400;
 pub fn parse_duration(s: &str) -> Result<Duration, String> {
     let bad = || {
         format!(
-            "--max-wall {s:?} is not a duration (allowed: e.g. 90s, 45m, 2h, 1h30m, 01:30:00; at most 366d)"
+            "--max-wall {} is not a duration (allowed: e.g. 90s, 45m, 2h, 1h30m, 01:30:00; at most 366d)",
+            crate::scene::clip(s)
         )
     };
     let total = if s.contains(':') {
@@ -569,7 +571,10 @@ fn parse_list<T: std::str::FromStr>(flag: &str, s: &str, allowed: &str) -> Resul
         .collect();
     match v {
         Ok(v) if !v.is_empty() => Ok(v),
-        _ => Err(format!("{flag} {s:?} is not a list (allowed: {allowed})")),
+        _ => Err(format!(
+            "{flag} {} is not a list (allowed: {allowed})",
+            crate::scene::clip(s)
+        )),
     }
 }
 
@@ -1126,7 +1131,8 @@ fn run_command(a: RunArgs) -> i32 {
                     return fail(
                         EXIT_USAGE,
                         format!(
-                            "--scalar {s:?} is not a scalar (allowed: {})",
+                            "--scalar {} is not a scalar (allowed: {})",
+                            crate::scene::clip(s),
                             crate::num::SCALAR_NAMES
                         ),
                     );

@@ -126,7 +126,8 @@ fn sweep_plan_text(preset: &str) -> Result<&'static str, String> {
         .ok_or_else(|| {
             let names: Vec<&str> = SWEEP_PLANS.iter().map(|(n, _)| *n).collect();
             format!(
-                "--preset {preset:?} has no sweep plan (allowed: {})",
+                "--preset {} has no sweep plan (allowed: {})",
+                crate::scene::clip(preset),
                 names.join(", ")
             )
         })?;

@@ -133,7 +133,7 @@ impl ShapeSpec {
             Ok(n) => ShapeSpec::sides(n),
             Err(_) => ShapeSpec::named(s),
         };
-        r.map_err(|e| format!("--shape {s:?}: {e}"))
+        r.map_err(|e| format!("--shape {}: {e}", clip(s)))
     }
 
     pub fn label(&self) -> String {
@@ -1037,7 +1037,11 @@ pub fn preset_text(name: &str) -> Result<&'static str, SceneError> {
         .ok_or_else(|| {
             let names: Vec<&str> = PRESETS.iter().map(|(n, _)| *n).collect();
             SceneError {
-                message: format!("no preset named {name:?} (allowed: {})", names.join(", ")),
+                message: format!(
+                    "no preset named {} (allowed: {})",
+                    clip(name),
+                    names.join(", ")
+                ),
             }
         })
 }

@@ -1250,3 +1250,83 @@ fn a_full_or_closed_stderr_is_not_a_panic() {
     assert!(!out.exists());
     let _ = std::fs::remove_dir_all(&root);
 }
+
+/// A 100 000-character flag value is never echoed whole: each flag's error names it, clipped
+/// (one line under 600 bytes).
+#[test]
+fn long_flag_values_are_clipped_in_every_message() {
+    let root = scratch("long-flags");
+    let long = "x".repeat(100_000);
+    let out = root.join("o").to_str().unwrap().to_string();
+    let run = |flag: &str| -> Vec<String> {
+        ["run", "--preset", "tiny", flag, &long, "--out", &out]
+            .map(String::from)
+            .to_vec()
+    };
+    let rows: Vec<(&str, Vec<String>)> = vec![
+        ("--shape", run("--shape")),
+        ("--scalar", run("--scalar")),
+        (
+            "--solver",
+            ["reproduce", "--preset", "tiny", "--solver", &long, "--out", &out]
+                .map(String::from)
+                .to_vec(),
+        ),
+        (
+            "--shapes",
+            ["reproduce", "--preset", "tiny", "--shapes", &long, "--out", &out]
+                .map(String::from)
+                .to_vec(),
+        ),
+        (
+            "--preset",
+            ["run", "--preset", &long, "--out", &out]
+                .map(String::from)
+                .to_vec(),
+        ),
+        (
+            "reproduce --preset",
+            ["reproduce", "--preset", &long, "--out", &out]
+                .map(String::from)
+                .to_vec(),
+        ),
+        (
+            "--gammas",
+            ["tradeoff", "--gammas", &long, "--out", &out]
+                .map(String::from)
+                .to_vec(),
+        ),
+        (
+            "--max-wall",
+            [
+                "run",
+                "--preset",
+                "tiny",
+                "--max-wall",
+                &long,
+                "--out",
+                &out,
+            ]
+            .map(String::from)
+            .to_vec(),
+        ),
+        (
+            "--colour",
+            ["render", &out, "--colour", &long, "--out", "x.png"]
+                .map(String::from)
+                .to_vec(),
+        ),
+    ];
+    for (name, args) in rows {
+        common::refusal::expect_refused_watching(
+            bin(),
+            name,
+            &root,
+            &[],
+            &args,
+            2,
+            "100000 characters",
+        );
+    }
+    let _ = std::fs::remove_dir_all(&root);
+}

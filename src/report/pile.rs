@@ -31,7 +31,8 @@ impl Colouring {
             "contacts" => Ok(Colouring::Contacts),
             "speed" => Ok(Colouring::Speed),
             _ => Err(format!(
-                "--colour {s:?} is not a colouring (allowed: contacts, speed)"
+                "--colour {} is not a colouring (allowed: contacts, speed)",
+                crate::scene::clip(s)
             )),
         }
     }
