@@ -886,7 +886,24 @@ fn golden_command(a: GoldenArgs) -> i32 {
         Ok(s) => s,
         Err(e) => return fail(EXIT_USAGE, e),
     };
-    let scratch = std::env::temp_dir().join(format!("polytap-golden-{}", std::process::id()));
+    // A fresh scratch directory of our own (never one that exists: it is removed at the end).
+    let scratch = {
+        let mut n = 0u32;
+        loop {
+            let p = std::env::temp_dir().join(format!("polytap-golden-{}-{n}", std::process::id()));
+            match std::fs::create_dir(&p) {
+                Ok(()) => break p,
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && n < 1000 => n += 1,
+                Err(e) => {
+                    return fail_run(crate::outpath::io_error(
+                        "cannot create a scratch directory",
+                        &p,
+                        e,
+                    ));
+                }
+            }
+        }
+    };
     let mut failed = 0;
     for (name, path) in &scenes {
         let work = scratch.join(name);

@@ -1268,15 +1268,31 @@ fn long_flag_values_are_clipped_in_every_message() {
         ("--scalar", run("--scalar")),
         (
             "--solver",
-            ["reproduce", "--preset", "tiny", "--solver", &long, "--out", &out]
-                .map(String::from)
-                .to_vec(),
+            [
+                "reproduce",
+                "--preset",
+                "tiny",
+                "--solver",
+                &long,
+                "--out",
+                &out,
+            ]
+            .map(String::from)
+            .to_vec(),
         ),
         (
             "--shapes",
-            ["reproduce", "--preset", "tiny", "--shapes", &long, "--out", &out]
-                .map(String::from)
-                .to_vec(),
+            [
+                "reproduce",
+                "--preset",
+                "tiny",
+                "--shapes",
+                &long,
+                "--out",
+                &out,
+            ]
+            .map(String::from)
+            .to_vec(),
         ),
         (
             "--preset",
