@@ -289,16 +289,19 @@ struct SlurmArgs {
     /// The sweep directory (runs, scripts, logs, figures).
     #[arg(long)]
     out: PathBuf,
-    /// Slurm partition.
+    /// Slurm partition, or a comma-separated list (letters, digits, _ . + -).
     #[arg(long)]
     partition: Option<String>,
-    /// Slurm account.
+    /// Slurm account (letters, digits, _ . + -).
     #[arg(long)]
     account: Option<String>,
+    /// Slurm quality of service (letters, digits, _ . + -).
+    #[arg(long)]
+    qos: Option<String>,
     /// Wall time per task, as Slurm takes it (HH:MM:SS, D-HH:MM:SS, minutes).
     #[arg(long, default_value = "04:00:00")]
     time: String,
-    /// CPUs per task (a run is single-threaded).
+    /// CPUs per task, 1 to 256 (a run is single-threaded).
     #[arg(long, default_value_t = 1)]
     cpus_per_task: u32,
     /// Where each task stops itself with a checkpoint (default: --time minus 10 %, at least
@@ -713,9 +716,6 @@ fn slurm_command(a: SlurmArgs) -> i32 {
             "--max-wall is longer than --time: a task would be killed before it checkpoints",
         );
     }
-    if a.cpus_per_task == 0 {
-        return fail(EXIT_USAGE, "--cpus-per-task 0 (allowed: 1 or more)");
-    }
     let binary = match a
         .binary
         .clone()
@@ -735,6 +735,7 @@ fn slurm_command(a: SlurmArgs) -> i32 {
         sweep,
         partition: a.partition.clone(),
         account: a.account.clone(),
+        qos: a.qos.clone(),
         time,
         max_wall,
         cpus_per_task: a.cpus_per_task,
@@ -742,7 +743,8 @@ fn slurm_command(a: SlurmArgs) -> i32 {
     };
     let n = match write_sweep(&o, &a.out) {
         Ok(n) => n,
-        Err(e) => return fail(EXIT_USAGE, e),
+        Err(RunError::Input(m)) => return fail(EXIT_USAGE, m),
+        Err(RunError::Failed(m)) => return fail(EXIT_FAILED, m),
     };
     let sl = a.out.join("slurm");
     say!("wrote a {n}-task array in {}", sl.display());

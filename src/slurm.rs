@@ -26,17 +26,19 @@ use crate::reproduce::{self, plan};
 use crate::rundir::{self, RunError, RunStatus};
 use crate::sweep::Job;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::{Component, Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 
-/// How to submit.
+/// How to submit, as the user gave it: [`write_sweep`] checks every field against its grammar
+/// before it writes anything.
 #[derive(Clone, Debug)]
 pub struct SlurmOptions {
     pub preset: String,
     pub sweep: crate::reproduce::SweepChoice,
     pub partition: Option<String>,
     pub account: Option<String>,
+    pub qos: Option<String>,
     /// Slurm's --time per task.
     pub time: Duration,
     /// The wall-time limit a task stops itself at (default: --time minus 10 %, at least 60 s
@@ -47,13 +49,200 @@ pub struct SlurmOptions {
     pub binary: PathBuf,
 }
 
-/// `HH:MM:SS`, `MM:SS`, `D-HH:MM:SS` or minutes, as Slurm takes them.
+/// The longest `--time` (and so the longest `--max-wall` of a task): 366 days.
+pub const MAX_TIME_SECS: u64 = 366 * 86_400;
+/// The most CPUs a task may ask for (a run is single-threaded; this only catches typos).
+pub const MAX_CPUS_PER_TASK: u32 = 256;
+/// The longest path that may reach a script, in bytes (Linux's PATH_MAX less the NUL).
+const MAX_PATH_BYTES: usize = 4095;
+/// The longest component of such a path, in bytes (Linux's NAME_MAX).
+const MAX_COMPONENT_BYTES: usize = 255;
+
+/// A value fit for an `#SBATCH --key=value` line: made only by this module's grammars
+/// ([`slurm_name`], [`script_path`], [`cpus_per_task`], [`parse_slurm_time`]'s result, our own
+/// constants), so it never holds whitespace, a quote, `$`, a backtick or a backslash, and no
+/// raw option string reaches a script header.
+#[derive(Clone, Debug, PartialEq, Eq)]
+struct Sbatch(String);
+
+impl Sbatch {
+    /// One of our own constant values (a job name, a Slurm file pattern).
+    fn constant(s: &'static str) -> Sbatch {
+        debug_assert!(s.chars().all(header_safe), "{s:?}");
+        Sbatch(s.into())
+    }
+
+    /// A log file pattern under a checked directory, e.g. `<logs>/task_%A_%a.out`.
+    fn under(dir: &Sbatch, pattern: &'static str) -> Sbatch {
+        debug_assert!(pattern.chars().all(header_safe), "{pattern:?}");
+        Sbatch(format!("{}/{pattern}", dir.0))
+    }
+}
+
+/// What an `#SBATCH` value may hold at all (each grammar is narrower).
+fn header_safe(c: char) -> bool {
+    !(c.is_whitespace() || c.is_control() || "'\"`$\\".contains(c))
+}
+
+/// The `#!` line and one `#SBATCH --key=value` line per pair, in order.
+fn header(pairs: &[(&'static str, Sbatch)]) -> String {
+    let mut h = String::from("#!/usr/bin/env bash\n");
+    for (key, Sbatch(v)) in pairs {
+        debug_assert!(v.chars().all(header_safe), "{key}={v:?}");
+        let _ = writeln!(h, "#SBATCH --{key}={v}");
+    }
+    h
+}
+
+/// A user's value as a message shows it: quoted with escapes, cut after `keep` characters.
+fn clip(s: &str, keep: usize) -> String {
+    let n = s.chars().count();
+    if n <= keep {
+        format!("{s:?}")
+    } else {
+        let head: String = s.chars().take(keep).collect();
+        format!("{head:?}… ({n} characters)")
+    }
+}
+
+/// A character as a message names it: escaped when it is invisible, with its code point.
+fn show_char(c: char) -> String {
+    if c == ' ' {
+        "a space (U+0020)".into()
+    } else if c.is_control() || c.is_whitespace() {
+        format!("{} (U+{:04X})", c.escape_default(), u32::from(c))
+    } else {
+        format!("{c} (U+{:04X})", u32::from(c))
+    }
+}
+
+/// What [`slurm_name`] allows, for its messages.
+const NAME_ALLOWED: &str =
+    "1 to 16 comma-separated names, each 1 to 64 of the letters A-Z a-z, digits and _ . + -";
+
+/// `--partition`, `--account`, `--qos`: a Slurm name, or a comma-separated list of them
+/// (Slurm takes partition lists), matching
+/// `^[A-Za-z0-9_.+-]{1,64}(,[A-Za-z0-9_.+-]{1,64}){0,15}$`.
+fn slurm_name(flag: &str, v: &str) -> Result<Sbatch, String> {
+    let shown = clip(v, 40);
+    if let Some((i, c)) = v
+        .chars()
+        .enumerate()
+        .find(|&(_, c)| !(c.is_ascii_alphanumeric() || "_.+-,".contains(c)))
+    {
+        return Err(format!(
+            "{flag} {shown}: character {} is {}, which a Slurm name cannot hold (allowed: {NAME_ALLOWED})",
+            i + 1,
+            show_char(c)
+        ));
+    }
+    let names: Vec<&str> = v.split(',').collect();
+    if names.len() > 16 {
+        return Err(format!(
+            "{flag} {shown}: {} names (allowed: {NAME_ALLOWED})",
+            names.len()
+        ));
+    }
+    if let Some(n) = names.iter().find(|n| n.is_empty() || n.len() > 64) {
+        let what = if n.is_empty() {
+            "an empty name".to_string()
+        } else {
+            format!("a name of {} characters", n.len())
+        };
+        return Err(format!("{flag} {shown}: {what} (allowed: {NAME_ALLOWED})"));
+    }
+    Ok(Sbatch(v.into()))
+}
+
+/// What [`script_path`] allows, for its messages.
+const PATH_ALLOWED: &str = "letters, digits and _ . , + - = @ : ~ /";
+
+/// A path that reaches a script or tasks.tsv (the sweep directory and what is under it): its
+/// text, when it is absolute UTF-8 made only of letters (of any script), digits and
+/// `_ . , + - = @ : ~ /`, at most 4095 bytes with components of at most 255. So it never
+/// holds whitespace (which ends an `#SBATCH` value and splits tasks.tsv), a control character
+/// (a newline starts a shell command), `%` (which Slurm expands in `--output`), a quote, `$`,
+/// a backtick, a backslash or any other shell metacharacter — a strict allow-list rather than
+/// a list of the characters known to be dangerous.
+fn script_path(flag: &str, p: &Path) -> Result<Sbatch, String> {
+    let Some(s) = p.to_str() else {
+        return Err(format!(
+            "{flag} {}: the path is not UTF-8, so the Slurm scripts cannot name it (allowed: {PATH_ALLOWED})",
+            clip(&p.to_string_lossy(), 160)
+        ));
+    };
+    let shown = clip(s, 160);
+    if !p.is_absolute() {
+        return Err(format!("{flag} {shown}: not an absolute path"));
+    }
+    if let Some((i, c)) = s
+        .chars()
+        .enumerate()
+        .find(|&(_, c)| !(c.is_alphanumeric() || "_.,+-=@:~/".contains(c)))
+    {
+        return Err(format!(
+            "{flag} {shown}: character {} is {}, which a path in the Slurm scripts cannot hold (allowed: {PATH_ALLOWED}); choose another {flag}",
+            i + 1,
+            show_char(c)
+        ));
+    }
+    if s.len() > MAX_PATH_BYTES {
+        return Err(format!(
+            "{flag} {shown}: {} bytes long (allowed: at most {MAX_PATH_BYTES})",
+            s.len()
+        ));
+    }
+    if let Some(c) = s.split('/').find(|c| c.len() > MAX_COMPONENT_BYTES) {
+        return Err(format!(
+            "{flag} {shown}: a component of {} bytes (allowed: at most {MAX_COMPONENT_BYTES})",
+            c.len()
+        ));
+    }
+    Ok(Sbatch(s.into()))
+}
+
+/// `--binary`: its text for the scripts, which single-quote it ([`q`]), so any character is
+/// safe there but a control character (the task logs and `collect` show it) and a path that
+/// is not UTF-8 (the scripts could not name it).
+fn binary_path(p: &Path) -> Result<String, String> {
+    let Some(s) = p.to_str() else {
+        return Err(format!(
+            "--binary {}: the path is not UTF-8, so the Slurm scripts cannot name it",
+            clip(&p.to_string_lossy(), 160)
+        ));
+    };
+    if let Some((i, c)) = s.chars().enumerate().find(|&(_, c)| c.is_control()) {
+        return Err(format!(
+            "--binary {}: character {} is {}, a control character (allowed: any other)",
+            clip(s, 160),
+            i + 1,
+            show_char(c)
+        ));
+    }
+    Ok(s.into())
+}
+
+/// `--cpus-per-task`: 1 to [`MAX_CPUS_PER_TASK`].
+fn cpus_per_task(n: u32) -> Result<Sbatch, String> {
+    if (1..=MAX_CPUS_PER_TASK).contains(&n) {
+        Ok(Sbatch(n.to_string()))
+    } else {
+        Err(format!(
+            "--cpus-per-task {n} is not a CPU count (allowed: 1 to {MAX_CPUS_PER_TASK})"
+        ))
+    }
+}
+
+/// `HH:MM:SS`, `MM:SS`, `D-HH:MM:SS`, `D-HH`, `D-HH:MM` or minutes, as Slurm takes them:
+/// more than 0 s and at most 366 days, computed with checked arithmetic.
 pub fn parse_slurm_time(s: &str) -> Result<Duration, String> {
+    let shown = clip(s, 40);
     let bad = || {
         format!(
-            "--time {s:?} is not a Slurm time (allowed: HH:MM:SS, MM:SS, D-HH:MM:SS or minutes)"
+            "--time {shown} is not a Slurm time (allowed: HH:MM:SS, MM:SS, D-HH:MM:SS or minutes; at most 366 days)"
         )
     };
+    let too_long = || format!("--time {shown} is too long (allowed: at most 366 days)");
     let (days, rest) = match s.split_once('-') {
         Some((d, r)) => (d.parse::<u64>().map_err(|_| bad())?, r),
         None => (0, s),
@@ -63,24 +252,39 @@ pub fn parse_slurm_time(s: &str) -> Result<Duration, String> {
         .map(|p| p.parse::<u64>())
         .collect::<Result<_, _>>()
         .map_err(|_| bad())?;
-    let secs = match parts.as_slice() {
-        [m] if days == 0 => m * 60,
-        [h, m, s] => h * 3600 + m * 60 + s,
-        [m, s] if days == 0 => m * 60 + s,
-        [h] => h * 3600,
-        [h, m] => h * 3600 + m * 60,
+    // (hours, minutes, seconds) of the part after the days.
+    let (h, m, sec) = match parts.as_slice() {
+        [m] if days == 0 => (0, *m, 0),
+        [h, m, s] => (*h, *m, *s),
+        [m, s] if days == 0 => (0, *m, *s),
+        [h] => (*h, 0, 0),
+        [h, m] => (*h, *m, 0),
         _ => return Err(bad()),
     };
-    let total = days * 86400 + secs;
+    let total = days
+        .checked_mul(86_400)
+        .and_then(|t| t.checked_add(h.checked_mul(3600)?))
+        .and_then(|t| t.checked_add(m.checked_mul(60)?))
+        .and_then(|t| t.checked_add(sec))
+        .ok_or_else(too_long)?;
     if total == 0 {
         return Err(bad());
+    }
+    if total > MAX_TIME_SECS {
+        return Err(too_long());
     }
     Ok(Duration::from_secs(total))
 }
 
-fn slurm_time(d: Duration) -> String {
+/// Slurm's `HH:MM:SS` of a checked duration.
+fn slurm_time(d: Duration) -> Sbatch {
     let s = d.as_secs();
-    format!("{:02}:{:02}:{:02}", s / 3600, (s / 60) % 60, s % 60)
+    Sbatch(format!(
+        "{:02}:{:02}:{:02}",
+        s / 3600,
+        (s / 60) % 60,
+        s % 60
+    ))
 }
 
 fn default_max_wall(time: Duration) -> Duration {
@@ -92,50 +296,168 @@ fn default_max_wall(time: Duration) -> Duration {
     )
 }
 
-fn q(p: &Path) -> String {
-    // Single-quote for bash.
-    format!("'{}'", p.display().to_string().replace('\'', r"'\''"))
+/// Single-quote for bash (inside `'…'` every character is literal; a `'` is closed, escaped
+/// and reopened).
+fn q(s: &str) -> String {
+    format!("'{}'", s.replace('\'', r"'\''"))
 }
 
-/// The jobs of the sweep (with the particle override applied).
-pub fn jobs(o: &SlurmOptions, out: &Path) -> Result<Vec<Job>, String> {
-    let out = &std::path::absolute(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    plan(&o.preset, &o.sweep, out)
-}
-
-/// Write the sweep's files into `out` (see the module docs); the array size.
-///
-/// Long: it writes the sweep's files one after another (plan, tasks, scripts, README); each
-/// block is one file.
-pub fn write_sweep(o: &SlurmOptions, out: &Path) -> Result<usize, String> {
-    let jobs = jobs(o, out)?;
-    reproduce::check_existing(&o.preset, &jobs, out)?;
-    let sl = out.join("slurm");
-    for d in [sl.join("scenes"), sl.join("logs"), out.join("runs")] {
-        std::fs::create_dir_all(&d).map_err(|e| format!("cannot create {}: {e}", d.display()))?;
+/// An I/O error while writing the sweep: exit 2 when it is a path mistake (a missing or
+/// read-only parent, a file in the way), exit 1 when it is the environment during the work (a
+/// full disk, an I/O error).
+fn io_error(what: &str, path: &Path, e: std::io::Error) -> RunError {
+    use std::io::ErrorKind as K;
+    match e.kind() {
+        K::NotFound
+        | K::PermissionDenied
+        | K::ReadOnlyFilesystem
+        | K::NotADirectory
+        | K::IsADirectory
+        | K::AlreadyExists
+        | K::InvalidFilename
+        | K::InvalidInput => RunError::Input(format!(
+            "{what} {}: {e}; choose another --out",
+            clip(&path.display().to_string(), 160)
+        )),
+        _ => rundir::io_failed(what, path, e),
     }
-    crate::sweep::Manifest::of(&o.preset, &jobs).write(out)?;
-    let out_abs = std::fs::canonicalize(out).map_err(|e| format!("{}: {e}", out.display()))?;
+}
+
+/// `out` made absolute, with the symlinks of the part that exists resolved and the rest
+/// applied lexically (so `new/.` and `x/../new` name `new`): the directory the scripts will
+/// name once it is created. Reads, writes nothing.
+fn resolve(out: &Path) -> Result<PathBuf, String> {
+    let abs = std::path::absolute(out)
+        .map_err(|e| format!("--out {}: {e}", clip(&out.display().to_string(), 160)))?;
+    let mut cur = PathBuf::new();
+    for c in abs.components() {
+        match c {
+            Component::Prefix(_) | Component::RootDir => cur.push(c),
+            Component::CurDir => {}
+            // `cur` is canonical where it exists, so popping is what the kernel's `..` does.
+            Component::ParentDir => {
+                cur.pop();
+            }
+            Component::Normal(n) => {
+                cur.push(n);
+                if let Ok(real) = std::fs::canonicalize(&cur) {
+                    cur = real;
+                }
+            }
+        }
+    }
+    Ok(cur)
+}
+
+/// Everything [`write_sweep`] writes, checked: nothing else reaches a file.
+struct Checked {
+    jobs: Vec<Job>,
+    /// The sweep directory, absolute and resolved.
+    out: PathBuf,
+    /// Its text (every script path starts with it).
+    out_text: Sbatch,
+    /// The header lines shared by both jobs.
+    head: Vec<(&'static str, Sbatch)>,
+    logs: Sbatch,
+    /// tasks.tsv, each field checked.
+    tasks: String,
+    binary: String,
+    max_wall: Duration,
+}
+
+/// Check every option and path that reaches a script against its grammar, plan the sweep and
+/// check what `out` already holds; writes nothing.
+fn check(o: &SlurmOptions, out: &Path) -> Result<Checked, RunError> {
+    let input = RunError::Input;
+    let mut head = vec![
+        ("job-name", Sbatch::constant("polytap")),
+        ("time", {
+            // `time` comes parsed; check its bound again for callers other than the CLI.
+            let t = o.time.as_secs();
+            if t == 0 || t > MAX_TIME_SECS {
+                return Err(input(format!(
+                    "--time of {t} s (allowed: 1 s to at most 366 days)"
+                )));
+            }
+            slurm_time(o.time)
+        }),
+        (
+            "cpus-per-task",
+            cpus_per_task(o.cpus_per_task).map_err(input)?,
+        ),
+    ];
+    for (key, flag, v) in [
+        ("partition", "--partition", &o.partition),
+        ("account", "--account", &o.account),
+        ("qos", "--qos", &o.qos),
+    ] {
+        if let Some(v) = v {
+            head.push((key, slurm_name(flag, v).map_err(input)?));
+        }
+    }
+    let max_wall = o.max_wall.unwrap_or_else(|| default_max_wall(o.time));
+    if max_wall > o.time {
+        return Err(input(
+            "--max-wall is longer than --time: a task would be killed before it checkpoints".into(),
+        ));
+    }
+    let bin = std::fs::canonicalize(&o.binary).unwrap_or(o.binary.clone());
+    let binary = binary_path(&bin).map_err(input)?;
+    let out_abs = resolve(out).map_err(input)?;
+    let out_text = script_path("--out", &out_abs).map_err(input)?;
+    let path = |p: PathBuf| script_path("--out", &p).map_err(input);
+    let logs = path(out_abs.join("slurm/logs"))?;
+    let jobs = plan(&o.preset, &o.sweep, &out_abs).map_err(input)?;
+    if jobs.is_empty() {
+        return Err(input("the sweep plans no runs".into()));
+    }
     let mut tasks = String::new();
     for (i, j) in jobs.iter().enumerate() {
-        let scene_path = sl.join("scenes").join(format!("{}.toml", j.name));
-        std::fs::write(&scene_path, j.scene.to_toml())
-            .map_err(|e| format!("cannot write {}: {e}", scene_path.display()))?;
-        let _ = writeln!(
-            tasks,
-            "{i}\t{}\t{}\t{}",
-            j.name,
+        let scene = path(
             out_abs
                 .join("slurm/scenes")
-                .join(format!("{}.toml", j.name))
-                .display(),
-            out_abs.join("runs").join(&j.name).display()
-        );
+                .join(format!("{}.toml", j.name)),
+        )?;
+        let dir = path(out_abs.join("runs").join(&j.name))?;
+        let _ = writeln!(tasks, "{i}\t{}\t{}\t{}", j.name, scene.0, dir.0);
     }
-    std::fs::write(sl.join("tasks.tsv"), tasks)
-        .map_err(|e| format!("cannot write tasks.tsv: {e}"))?;
-    let max_wall = o.max_wall.unwrap_or_else(|| default_max_wall(o.time));
-    let bin = std::fs::canonicalize(&o.binary).unwrap_or(o.binary.clone());
+    reproduce::check_existing(&o.preset, &jobs, &out_abs).map_err(input)?;
+    Ok(Checked {
+        jobs,
+        out: out_abs,
+        out_text,
+        head,
+        logs,
+        tasks,
+        binary,
+        max_wall,
+    })
+}
+
+/// Write the sweep's files into `out` (see the module docs); the array size. Every option and
+/// path is checked first ([`check`]): a refused sweep writes nothing. Refusals and path
+/// mistakes are [`RunError::Input`] (exit 2), failures while writing [`RunError::Failed`]
+/// (exit 1).
+///
+/// Long: it writes the sweep's files one after another (plan, tasks, scripts); each block is
+/// one file.
+pub fn write_sweep(o: &SlurmOptions, out: &Path) -> Result<usize, RunError> {
+    let c = check(o, out)?;
+    let (jobs, out_abs) = (&c.jobs, &c.out);
+    let sl = out_abs.join("slurm");
+    for d in [sl.join("scenes"), sl.join("logs"), out_abs.join("runs")] {
+        std::fs::create_dir_all(&d).map_err(|e| io_error("cannot create", &d, e))?;
+    }
+    crate::sweep::Manifest::of(&o.preset, jobs)
+        .write(out_abs)
+        .map_err(RunError::Failed)?;
+    for j in jobs {
+        let scene_path = sl.join("scenes").join(format!("{}.toml", j.name));
+        std::fs::write(&scene_path, j.scene.to_toml())
+            .map_err(|e| io_error("cannot write", &scene_path, e))?;
+    }
+    let tasks_path = sl.join("tasks.tsv");
+    std::fs::write(&tasks_path, &c.tasks).map_err(|e| io_error("cannot write", &tasks_path, e))?;
     let task = format!(
         r#"#!/usr/bin/env bash
 # One array task of a polytap sweep: run (or resume) the run of line $SLURM_ARRAY_TASK_ID of
@@ -166,43 +488,36 @@ case $rc in
 esac
 exit $rc
 "#,
-        max = max_wall.as_secs(),
-        bin = q(&bin),
-        tasks = q(&out_abs.join("slurm/tasks.tsv")),
+        max = c.max_wall.as_secs(),
+        bin = q(&c.binary),
+        tasks = q(&format!("{}/slurm/tasks.tsv", c.out_text.0)),
     );
     write_script(&sl.join("task.sh"), &task)?;
-    let mut header = format!(
-        "#!/usr/bin/env bash\n#SBATCH --job-name=polytap\n#SBATCH --time={}\n#SBATCH --cpus-per-task={}\n",
-        slurm_time(o.time),
-        o.cpus_per_task
-    );
-    if let Some(p) = &o.partition {
-        let _ = writeln!(header, "#SBATCH --partition={p}");
-    }
-    if let Some(a) = &o.account {
-        let _ = writeln!(header, "#SBATCH --account={a}");
-    }
+    let mut array = c.head.clone();
+    array.push(("array", Sbatch(format!("0-{}", jobs.len() - 1))));
+    array.push(("output", Sbatch::under(&c.logs, "task_%A_%a.out")));
     let sweep = format!(
-        "{header}#SBATCH --array=0-{last}\n#SBATCH --output={logs}/task_%A_%a.out\n# A polytap sweep: {n} runs of preset {preset}. Submit with sbatch, or `polytap slurm --submit`.\nexec bash {task}\n",
-        last = jobs.len() - 1,
-        logs = out_abs.join("slurm/logs").display(),
+        "{}# A polytap sweep: {n} runs of preset {preset}. Submit with sbatch, or `polytap slurm --submit`.\nexec bash {task}\n",
+        header(&array),
         n = jobs.len(),
         preset = o.preset,
-        task = q(&out_abs.join("slurm/task.sh")),
+        task = q(&format!("{}/slurm/task.sh", c.out_text.0)),
     );
     write_script(&sl.join("sweep.sbatch"), &sweep)?;
+    let mut collect_head = c.head.clone();
+    collect_head.push(("output", Sbatch::under(&c.logs, "collect_%j.out")));
     let collect = format!(
-        "{header}#SBATCH --output={logs}/collect_%j.out\n# After the array: resubmit unfinished runs, or write figures and summary when all are done.\nexec {bin} collect {dir} --resubmit\n",
-        logs = out_abs.join("slurm/logs").display(),
-        bin = q(&bin),
-        dir = q(&out_abs),
+        "{}# After the array: resubmit unfinished runs, or write figures and summary when all are done.\nexec {bin} collect {dir} --resubmit\n",
+        header(&collect_head),
+        bin = q(&c.binary),
+        dir = q(&c.out_text.0),
     );
     write_script(&sl.join("collect.sbatch"), &collect)?;
     Ok(jobs.len())
 }
 
-fn write_script(p: &Path, text: &str) -> Result<(), String> {
-    std::fs::write(p, text).map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+fn write_script(p: &Path, text: &str) -> Result<(), RunError> {
+    std::fs::write(p, text).map_err(|e| io_error("cannot write", p, e))?;
     #[cfg(unix)]
     {
         use std::os::unix::fs::PermissionsExt;
@@ -346,4 +661,100 @@ pub fn collect(out: &Path, resubmit: bool) -> Result<Collected, RunError> {
     Ok(Collected::Merged {
         figures: files.len(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_lists_and_their_limits() {
+        for ok in [
+            "gpu",
+            "a,b",
+            "x.y+z_-1",
+            &"p".repeat(64),
+            &vec!["p"; 16].join(","),
+        ] {
+            assert_eq!(slurm_name("--partition", ok), Ok(Sbatch(ok.to_string())));
+        }
+        for (bad, said) in [
+            ("", "an empty name"),
+            ("a,,b", "an empty name"),
+            ("a,", "an empty name"),
+            (&*"p".repeat(65), "a name of 65 characters"),
+            (&vec!["p"; 17].join(","), "17 names"),
+            ("a\tb", "character 2 is \\t (U+0009)"),
+            ("é", "character 1 is é (U+00E9)"),
+        ] {
+            let e = slurm_name("--qos", bad).unwrap_err();
+            assert!(e.contains(said) && e.contains("(allowed: "), "{bad:?}: {e}");
+        }
+    }
+
+    #[test]
+    fn script_paths_are_absolute_and_plain() {
+        assert!(script_path("--out", Path::new("/scratch/ü/run-1,x=2@h:3~4+5")).is_ok());
+        let e = script_path("--out", Path::new("rel/x")).unwrap_err();
+        assert!(e.contains("not an absolute path"), "{e}");
+        for c in [
+            '\n', '\t', ' ', '%', '"', '\'', '\\', '`', '$', ';', '&', '|', '*', '#',
+        ] {
+            let e = script_path("--out", Path::new(&format!("/a{c}b"))).unwrap_err();
+            assert!(e.contains("character 3 is "), "{c:?}: {e}");
+        }
+        let e = script_path("--out", Path::new(&format!("/{}", "p".repeat(256)))).unwrap_err();
+        assert!(
+            e.contains("a component of 256 bytes") && e.len() < 600,
+            "{e}"
+        );
+        let e = script_path("--out", Path::new(&"/p".repeat(3000))).unwrap_err();
+        assert!(e.contains("6000 bytes long") && e.len() < 600, "{e}");
+    }
+
+    #[test]
+    fn slurm_times_are_checked_and_bounded() {
+        let t = |s: &str| parse_slurm_time(s).map(|d| d.as_secs());
+        assert_eq!(t("90"), Ok(5400));
+        assert_eq!(t("01:02:03"), Ok(3723));
+        assert_eq!(t("2:03"), Ok(123));
+        assert_eq!(t("1-02"), Ok(93_600));
+        assert_eq!(t("1-02:03"), Ok(93_780));
+        assert_eq!(t("366-00:00:00"), Ok(MAX_TIME_SECS));
+        for bad in [
+            "367-00:00:00",
+            "9999999999999999:00:00",
+            "18446744073709551615-00:00:00",
+            "0-18446744073709551615",
+            "527041",
+        ] {
+            let e = t(bad).unwrap_err();
+            assert!(e.contains("at most 366 days"), "{bad}: {e}");
+        }
+        let e = t(&"9".repeat(100_000)).unwrap_err();
+        assert!(e.contains("100000 characters") && e.len() < 300, "{e}");
+    }
+
+    #[test]
+    fn io_errors_are_exit_2_for_path_mistakes_and_1_for_the_environment() {
+        use std::io::{Error, ErrorKind as K};
+        let p = Path::new("/x");
+        for k in [
+            K::NotFound,
+            K::PermissionDenied,
+            K::NotADirectory,
+            K::AlreadyExists,
+        ] {
+            assert!(
+                matches!(io_error("w", p, Error::from(k)), RunError::Input(_)),
+                "{k:?}"
+            );
+        }
+        for k in [K::StorageFull, K::QuotaExceeded, K::Other, K::Interrupted] {
+            assert!(
+                matches!(io_error("w", p, Error::from(k)), RunError::Failed(_)),
+                "{k:?}"
+            );
+        }
+    }
 }
