@@ -796,6 +796,11 @@ fn reproduce_command(a: ReproduceArgs) -> i32 {
     if a.estimate {
         return estimate_command(&a, &sweep, &out, workers);
     }
+    // Plan before the stop handler goes in: planning is bounded and writes nothing, and until
+    // the handler is installed SIGTERM and SIGINT still end the process at once.
+    if let Err(e) = crate::reproduce::plan(&a.preset, &sweep, &out) {
+        return fail(EXIT_USAGE, e);
+    }
     let opts = RunOptions {
         quiet: a.quiet,
         stop: install_stop_handler(),

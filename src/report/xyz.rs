@@ -25,14 +25,21 @@ use crate::rundir::states::{self, StoredState};
 use std::io::Write;
 use std::path::Path;
 
+/// The largest extended XYZ file `export` writes (it is built in memory): 4 GiB.
+pub const MAX_XYZ_BYTES: u64 = 4 << 30;
+/// A particle line's length, generously (they are 90 to 130 bytes), for the size estimate.
+const BYTES_PER_PARTICLE: u64 = 130;
+/// A frame's count and comment lines, generously.
+const BYTES_PER_FRAME: u64 = 400;
+
 /// Write every stored state of the run in `run` (or only the taps in `taps`) to `out`. The
-/// number of frames written.
+/// number of frames written. `taps` must be distinct stored taps, and the file's estimated
+/// size at most [`MAX_XYZ_BYTES`]; both are checked before any state is read.
 pub fn export(run: &Path, taps: Option<&[u64]>, out: &Path) -> Result<usize, RunError> {
     let stored = states::read(run)?;
-    let chosen: Vec<u64> = match taps {
-        Some(t) => t.to_vec(),
-        None => stored.taps(),
-    };
+    let chosen = chosen_taps(&stored.taps(), taps)?;
+    let scene = crate::rundir::read_scene(run)?;
+    check_size(chosen.len(), scene.particles.count)?;
     let frames: Vec<StoredState> = chosen
         .iter()
         .map(|&t| stored.state(t))
@@ -43,7 +50,6 @@ pub fn export(run: &Path, taps: Option<&[u64]>, out: &Path) -> Result<usize, Run
             run.display()
         )));
     }
-    let scene = crate::rundir::read_scene(run)?;
     let r = scene.particles.radius;
     let height = frames
         .iter()
@@ -70,6 +76,48 @@ pub fn export(run: &Path, taps: Option<&[u64]>, out: &Path) -> Result<usize, Run
         )));
     }
     Ok(frames.len())
+}
+
+/// The taps to export: all of `stored`, or `taps`, which must not name a tap twice nor more
+/// taps than are stored (whether each is stored is checked when it is read).
+fn chosen_taps(stored: &[u64], taps: Option<&[u64]>) -> Result<Vec<u64>, RunError> {
+    let Some(taps) = taps else {
+        return Ok(stored.to_vec());
+    };
+    if taps.len() > stored.len() {
+        return Err(RunError::Input(format!(
+            "--taps lists {} taps, but the run stores {} (allowed: distinct stored taps, at most {})",
+            taps.len(),
+            stored.len(),
+            stored.len()
+        )));
+    }
+    let mut seen = std::collections::BTreeSet::new();
+    if let Some(t) = taps.iter().find(|&&t| !seen.insert(t)) {
+        return Err(RunError::Input(format!(
+            "--taps lists tap {t} more than once (allowed: distinct stored taps)"
+        )));
+    }
+    Ok(taps.to_vec())
+}
+
+/// Refuse an export whose file would exceed [`MAX_XYZ_BYTES`] (estimated from the frame and
+/// particle counts), before any state is read.
+fn check_size(frames: usize, particles: i64) -> Result<(), RunError> {
+    let frames = frames as u64;
+    let particles = u64::try_from(particles).unwrap_or(0);
+    let bytes = particles
+        .saturating_mul(BYTES_PER_PARTICLE)
+        .saturating_add(BYTES_PER_FRAME)
+        .saturating_mul(frames);
+    if bytes > MAX_XYZ_BYTES {
+        return Err(RunError::Input(format!(
+            "the export would be about {:.1} GiB ({frames} frames × {particles} particles × ~{BYTES_PER_PARTICLE} B; allowed: at most {} GiB): choose fewer --taps",
+            bytes as f64 / f64::from(1u32 << 30),
+            MAX_XYZ_BYTES >> 30
+        )));
+    }
+    Ok(())
 }
 
 /// One frame of extended XYZ.
@@ -99,4 +147,36 @@ fn frame(f: &StoredState, width: f64, height: f64, radius: f64) -> String {
         ));
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn taps_must_be_distinct_and_no_more_than_stored() {
+        let stored = [0, 1, 2, 3];
+        assert_eq!(chosen_taps(&stored, None).unwrap(), stored);
+        assert_eq!(chosen_taps(&stored, Some(&[3, 0])).unwrap(), [3, 0]);
+        let e = chosen_taps(&stored, Some(&[0, 2, 0]))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("tap 0 more than once"), "{e}");
+        let e = chosen_taps(&stored, Some(&[0; 5])).unwrap_err().to_string();
+        assert!(e.contains("lists 5 taps, but the run stores 4"), "{e}");
+    }
+
+    #[test]
+    fn an_export_above_4_gib_is_refused_before_reading() {
+        // 30 particles × 1000 frames is 4.3 MB; 150 particles × 250 000 frames is ~4.6 GiB.
+        assert!(check_size(1000, 30).is_ok());
+        assert!(check_size(200_000, 150).is_ok());
+        let e = check_size(250_000, 150).unwrap_err().to_string();
+        assert!(
+            e.contains("at most 4 GiB") && e.contains("250000 frames"),
+            "{e}"
+        );
+        let e = check_size(usize::MAX, i64::MAX).unwrap_err().to_string();
+        assert!(e.contains("at most 4 GiB"), "{e}");
+    }
 }
