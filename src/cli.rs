@@ -305,16 +305,19 @@ struct SlurmArgs {
     /// The sweep directory (runs, scripts, logs, figures).
     #[arg(long)]
     out: PathBuf,
-    /// Slurm partition.
+    /// Slurm partition, or a comma-separated list (letters, digits, _ . + -).
     #[arg(long)]
     partition: Option<String>,
-    /// Slurm account.
+    /// Slurm account (letters, digits, _ . + -).
     #[arg(long)]
     account: Option<String>,
+    /// Slurm quality of service (letters, digits, _ . + -).
+    #[arg(long)]
+    qos: Option<String>,
     /// Wall time per task, as Slurm takes it (HH:MM:SS, D-HH:MM:SS, minutes).
     #[arg(long, default_value = "04:00:00")]
     time: String,
-    /// CPUs per task (a run is single-threaded).
+    /// CPUs per task, 1 to 256 (a run is single-threaded).
     #[arg(long, default_value_t = 1)]
     cpus_per_task: u32,
     /// Where each task stops itself with a checkpoint (default: --time minus 10 %, at least
@@ -726,9 +729,6 @@ fn slurm_command(a: SlurmArgs) -> i32 {
             "--max-wall is longer than --time: a task would be killed before it checkpoints",
         );
     }
-    if a.cpus_per_task == 0 {
-        return fail(EXIT_USAGE, "--cpus-per-task 0 (allowed: 1 or more)");
-    }
     let binary = match a
         .binary
         .clone()
@@ -748,6 +748,7 @@ fn slurm_command(a: SlurmArgs) -> i32 {
         sweep,
         partition: a.partition.clone(),
         account: a.account.clone(),
+        qos: a.qos.clone(),
         time,
         max_wall,
         cpus_per_task: a.cpus_per_task,
@@ -755,7 +756,8 @@ fn slurm_command(a: SlurmArgs) -> i32 {
     };
     let n = match write_sweep(&o, &a.out) {
         Ok(n) => n,
-        Err(e) => return fail(EXIT_USAGE, e),
+        Err(RunError::Input(m)) => return fail(EXIT_USAGE, m),
+        Err(RunError::Failed(m)) => return fail(EXIT_FAILED, m),
     };
     let sl = a.out.join("slurm");
     say!("wrote a {n}-task array in {}", sl.display());
@@ -806,6 +808,11 @@ fn reproduce_command(a: ReproduceArgs) -> i32 {
         .unwrap_or_else(|| PathBuf::from("runs").join(&a.preset));
     if a.estimate {
         return estimate_command(&a, &sweep, &out, workers);
+    }
+    // Plan before the stop handler goes in: planning is bounded and writes nothing, and until
+    // the handler is installed SIGTERM and SIGINT still end the process at once.
+    if let Err(e) = crate::reproduce::plan(&a.preset, &sweep, &out) {
+        return fail(EXIT_USAGE, e);
     }
     let opts = RunOptions {
         quiet: a.quiet,
