@@ -705,9 +705,6 @@ fn tradeoff_command(a: TradeoffArgs) -> i32 {
 /// `polytap slurm` (long, but its flags checked and applied one by one).
 fn slurm_command(a: SlurmArgs) -> i32 {
     use crate::slurm::{SlurmOptions, parse_slurm_time, submit, write_sweep};
-    if let Err(e) = crate::outpath::dir_target(&a.out, "--out") {
-        return fail_run(e);
-    }
     if let Err(e) = crate::scene::preset_text(&a.preset) {
         return fail(EXIT_USAGE, e);
     }

@@ -141,11 +141,11 @@ fn owning_run(abs: &Path) -> Option<PathBuf> {
 }
 
 fn check_file(t: &Target, flag: &str) -> Result<(), RunError> {
-    let shown = t.shown.display();
+    let shown = show(&t.shown);
     if let Some(run) = owning_run(&t.abs) {
         return Err(RunError::Input(format!(
             "{flag} {shown}: that file belongs to the run in {} (polytap never writes over a run's own files); choose a path outside it",
-            run.display()
+            show(&run)
         )));
     }
     match fs::symlink_metadata(&t.abs) {
@@ -165,7 +165,7 @@ fn check_file(t: &Target, flag: &str) -> Result<(), RunError> {
             Ok(m) => {
                 return Err(RunError::Input(format!(
                     "{flag} {shown}: {} is {}, not a directory",
-                    parent.display(),
+                    show(&parent),
                     node_kind(&m)
                 )));
             }
@@ -190,7 +190,7 @@ pub fn file_target(p: &Path, flag: &str) -> Result<Target, RunError> {
     {
         return Err(RunError::Input(format!(
             "{flag} {} names a directory; give the path of a file",
-            p.display()
+            show(&p)
         )));
     }
     let abs = normalise(p, true).map_err(|e| io_error(flag, p, e))?;
@@ -204,8 +204,8 @@ pub fn file_target(p: &Path, flag: &str) -> Result<Target, RunError> {
     {
         return Err(RunError::Input(format!(
             "{flag} {}: the directory {} does not exist",
-            p.display(),
-            parent.display()
+            show(&p),
+            show(&parent)
         )));
     }
     Ok(t)
@@ -220,7 +220,7 @@ pub fn dir_target(p: &Path, flag: &str) -> Result<Target, RunError> {
         )));
     }
     let abs = normalise(p, false).map_err(|e| io_error(flag, p, e))?;
-    let shown = p.display();
+    let shown = show(&p);
     if is_run_dir(&abs) {
         return Err(RunError::Input(format!(
             "{flag} {shown} is the directory of one run (it holds scene.toml and run.json); give a directory of its own"
@@ -229,7 +229,7 @@ pub fn dir_target(p: &Path, flag: &str) -> Result<Target, RunError> {
     if let Some(run) = owning_run(&abs) {
         return Err(RunError::Input(format!(
             "{flag} {shown} is inside the run in {}; choose a directory outside it",
-            run.display()
+            show(&run)
         )));
     }
     match fs::metadata(&abs) {
@@ -247,7 +247,7 @@ pub fn dir_target(p: &Path, flag: &str) -> Result<Target, RunError> {
             {
                 return Err(RunError::Input(format!(
                     "{flag} {shown}: {} is not a directory",
-                    a.display()
+                    show(&a)
                 )));
             }
         }
@@ -270,8 +270,8 @@ pub fn run_target(p: &Path) -> Result<Target, RunError> {
     if let Some(run) = owning_run(&abs) {
         return Err(RunError::Input(format!(
             "--out {} is inside the run in {}; choose a directory outside it",
-            p.display(),
-            run.display()
+            show(&p),
+            show(&run)
         )));
     }
     Ok(Target {
@@ -298,10 +298,10 @@ pub fn io_error(what: &str, path: &Path, e: io::Error) -> RunError {
     let msg = if e.kind() == ErrorKind::NotADirectory {
         format!(
             "{what} {}: a part of that path is a file, not a directory",
-            path.display()
+            show(&path)
         )
     } else {
-        format!("{what} {}: {e}", path.display())
+        format!("{what} {}: {e}", show(&path))
     };
     match e.kind() {
         ErrorKind::NotFound
@@ -314,6 +314,18 @@ pub fn io_error(what: &str, path: &Path, e: io::Error) -> RunError {
         | ErrorKind::InvalidInput
         | ErrorKind::DirectoryNotEmpty => RunError::Input(msg),
         _ => RunError::Failed(msg),
+    }
+}
+
+/// A path as a message shows it: cut after 160 characters (with the length), so a path of
+/// 100 000 characters is never echoed whole.
+fn show(p: &Path) -> String {
+    let s = p.display().to_string();
+    if s.chars().count() <= 160 {
+        s
+    } else {
+        let head: String = s.chars().take(160).collect();
+        format!("{head}… ({} characters)", s.chars().count())
     }
 }
 
@@ -376,7 +388,7 @@ impl Staged {
             Ok(m) if !m.file_type().is_file() => {
                 return Err(RunError::Input(format!(
                     "{} became {} while it was being written; nothing was replaced",
-                    shown.display(),
+                    show(&shown),
                     node_kind(&m)
                 )));
             }

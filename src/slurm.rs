@@ -22,6 +22,7 @@
 //! from its own `run.json`. A task that fails exits 1, which keeps the collect job from
 //! running; `polytap collect DIR` then shows the error.
 
+use crate::outpath;
 use crate::reproduce::{self, plan};
 use crate::rundir::{self, RunError, RunStatus};
 use crate::sweep::Job;
@@ -306,20 +307,10 @@ fn q(s: &str) -> String {
 /// read-only parent, a file in the way), exit 1 when it is the environment during the work (a
 /// full disk, an I/O error).
 fn io_error(what: &str, path: &Path, e: std::io::Error) -> RunError {
-    use std::io::ErrorKind as K;
-    match e.kind() {
-        K::NotFound
-        | K::PermissionDenied
-        | K::ReadOnlyFilesystem
-        | K::NotADirectory
-        | K::IsADirectory
-        | K::AlreadyExists
-        | K::InvalidFilename
-        | K::InvalidInput => RunError::Input(format!(
-            "{what} {}: {e}; choose another --out",
-            clip(&path.display().to_string(), 160)
-        )),
-        _ => rundir::io_failed(what, path, e),
+    let shown = Path::new(&clip(&path.display().to_string(), 160)).to_path_buf();
+    match outpath::io_error(what, &shown, e) {
+        RunError::Input(m) => RunError::Input(format!("{m}; choose another --out")),
+        failed => failed,
     }
 }
 
@@ -445,19 +436,27 @@ pub fn write_sweep(o: &SlurmOptions, out: &Path) -> Result<usize, RunError> {
     let c = check(o, out)?;
     let (jobs, out_abs) = (&c.jobs, &c.out);
     let sl = out_abs.join("slurm");
+    // Every file target checked (outpath's rule: regular files only, never a run's) before
+    // any directory is made or file written.
+    let out_t = outpath::dir_target(out_abs, "--out")?;
+    let sl_t = outpath::dir_target(&sl, "--out")?;
+    let scenes_t = outpath::dir_target(&sl.join("scenes"), "--out")?;
+    let mut scene_ts = Vec::new();
+    for j in jobs {
+        scene_ts.push(scenes_t.file_in(format!("{}.toml", j.name), "--out")?);
+    }
+    let tasks_t = sl_t.file_in("tasks.tsv", "--out")?;
+    let script_ts = ["task.sh", "sweep.sbatch", "collect.sbatch"].map(|n| sl_t.file_in(n, "--out"));
+    let [task_t, sweep_t, collect_t] = script_ts;
+    let (task_t, sweep_t, collect_t) = (task_t?, sweep_t?, collect_t?);
     for d in [sl.join("scenes"), sl.join("logs"), out_abs.join("runs")] {
         std::fs::create_dir_all(&d).map_err(|e| io_error("cannot create", &d, e))?;
     }
-    crate::sweep::Manifest::of(&o.preset, jobs)
-        .write(out_abs)
-        .map_err(RunError::Failed)?;
-    for j in jobs {
-        let scene_path = sl.join("scenes").join(format!("{}.toml", j.name));
-        std::fs::write(&scene_path, j.scene.to_toml())
-            .map_err(|e| io_error("cannot write", &scene_path, e))?;
+    crate::sweep::Manifest::of(&o.preset, jobs).write_to(&out_t)?;
+    for (j, t) in jobs.iter().zip(&scene_ts) {
+        outpath::write_atomic(t, j.scene.to_toml().as_bytes())?;
     }
-    let tasks_path = sl.join("tasks.tsv");
-    std::fs::write(&tasks_path, &c.tasks).map_err(|e| io_error("cannot write", &tasks_path, e))?;
+    outpath::write_atomic(&tasks_t, c.tasks.as_bytes())?;
     let task = format!(
         r#"#!/usr/bin/env bash
 # One array task of a polytap sweep: run (or resume) the run of line $SLURM_ARRAY_TASK_ID of
@@ -492,7 +491,7 @@ exit $rc
         bin = q(&c.binary),
         tasks = q(&format!("{}/slurm/tasks.tsv", c.out_text.0)),
     );
-    write_script(&sl.join("task.sh"), &task)?;
+    write_script(&task_t, &task)?;
     let mut array = c.head.clone();
     array.push(("array", Sbatch(format!("0-{}", jobs.len() - 1))));
     array.push(("output", Sbatch::under(&c.logs, "task_%A_%a.out")));
@@ -503,7 +502,7 @@ exit $rc
         preset = o.preset,
         task = q(&format!("{}/slurm/task.sh", c.out_text.0)),
     );
-    write_script(&sl.join("sweep.sbatch"), &sweep)?;
+    write_script(&sweep_t, &sweep)?;
     let mut collect_head = c.head.clone();
     collect_head.push(("output", Sbatch::under(&c.logs, "collect_%j.out")));
     let collect = format!(
@@ -512,12 +511,13 @@ exit $rc
         bin = q(&c.binary),
         dir = q(&c.out_text.0),
     );
-    write_script(&sl.join("collect.sbatch"), &collect)?;
+    write_script(&collect_t, &collect)?;
     Ok(jobs.len())
 }
 
-fn write_script(p: &Path, text: &str) -> Result<(), RunError> {
-    std::fs::write(p, text).map_err(|e| io_error("cannot write", p, e))?;
+fn write_script(t: &outpath::Target, text: &str) -> Result<(), RunError> {
+    outpath::write_atomic(t, text.as_bytes())?;
+    let p = &t.abs;
     #[cfg(unix)]
     {
         use std::os::unix::fs::PermissionsExt;

@@ -837,19 +837,6 @@ fn finished_sweep(root: &Path) -> PathBuf {
     sweep
 }
 
-/// Copy a directory tree (regular files and directories only).
-fn copy_tree(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap() {
-        let e = e.unwrap();
-        if e.file_type().unwrap().is_dir() {
-            copy_tree(&e.path(), &to.join(e.file_name()));
-        } else {
-            std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
-        }
-    }
-}
-
 /// What a special node in an output case is.
 #[derive(Clone, Copy, Debug)]
 enum Node {
@@ -970,6 +957,19 @@ fn special_nodes_as_outputs_are_refused_and_left_as_they_were() {
                 ],
             ),
             (
+                "slurm: task.sh",
+                root.join(format!("{node:?}/sl/slurm/task.sh")),
+                vec![
+                    "slurm".into(),
+                    "--preset".into(),
+                    "tiny".into(),
+                    "--binary".into(),
+                    "/bin/true".into(),
+                    "--out".into(),
+                    s(&root.join(format!("{node:?}/sl"))),
+                ],
+            ),
+            (
                 "tradeoff: tradeoff.md",
                 root.join(format!("{node:?}/tr/tradeoff.md")),
                 vec![
@@ -1000,7 +1000,7 @@ fn special_nodes_as_outputs_are_refused_and_left_as_they_were() {
             );
         }
     }
-    assert!(made >= 28, "only {made} rows could be made");
+    assert!(made >= 32, "only {made} rows could be made");
     let _ = std::fs::remove_dir_all(&root);
 }
 
