@@ -23,7 +23,7 @@ use crate::shape::ShapeKind;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 type R = Result<(), String>;
 
@@ -101,6 +101,10 @@ pub fn png_bytes(rgb: &[u8], size: (u32, u32)) -> Result<Vec<u8>, String> {
         let mut enc = png::Encoder::new(&mut bytes, size.0, size.1);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
+        // Adaptive filtering, as plotters' own encoder (the image crate) does: plots are
+        // flat colour, which the filters turn into runs that deflate well.
+        enc.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+        enc.set_compression(png::Compression::Best);
         let mut w = enc.write_header().map_err(|e| e.to_string())?;
         w.write_image_data(rgb).map_err(|e| e.to_string())?;
         w.finish().map_err(|e| e.to_string())?;
@@ -981,101 +985,4 @@ pub fn shape_slug(s: ShapeKind) -> String {
         ShapeKind::Polygon(n) => format!("n{n:02}"),
         ShapeKind::Disk => "disk".into(),
     }
-}
-
-/// The level rows a figure set's CSVs hold, read back as run data without taps — for a
-/// committed set whose run directories (levels.csv, taps.csv) are not committed, only its
-/// figures. Fig. 1 and 3 give each coarse level's n, mean φ, Δφ and φ_area, Fig. 6 its
-/// τ-corrected SEM and mean stresses; Fig. 4 the fine runs' (without the τ-corrected SEM, so
-/// their rows carry the plain SEM, as a levels.csv without `tau_phi` does). `jobs`: the plan
-/// the set was made from (each run's scene and role). Returns the runs the CSVs hold, and the
-/// names of the plan's runs they do not (a preset's other fine runs, its anneals).
-pub fn runs_from_csvs(
-    figures: &Path,
-    jobs: &[crate::sweep::Job],
-) -> Result<(Vec<RunData>, Vec<String>), String> {
-    type Row = std::collections::BTreeMap<String, String>;
-    let table = |name: &str| -> Result<Vec<Row>, String> {
-        let p = figures.join(format!("{name}.csv"));
-        let text =
-            std::fs::read_to_string(&p).map_err(|e| format!("cannot read {}: {e}", p.display()))?;
-        let mut lines = text.lines();
-        let head: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
-        Ok(lines
-            .map(|l| {
-                (head.iter())
-                    .zip(l.split(','))
-                    .map(|(h, v)| (h.to_string(), v.to_string()))
-                    .collect()
-            })
-            .collect())
-    };
-    let num = |r: &Row, k: &str| -> Result<f64, String> {
-        (r.get(k).and_then(|v| v.parse().ok()))
-            .ok_or_else(|| format!("{}: no number in column {k}", figures.display()))
-    };
-    let mut curves = table("fig1")?;
-    curves.extend(table("fig3")?);
-    curves.extend(table("fig4")?);
-    let stress = table("fig6")?;
-    let mut runs = Vec::new();
-    let mut absent = Vec::new();
-    for j in jobs {
-        let schedule = j.scene.schedule();
-        let mut levels = Vec::new();
-        for (i, l) in schedule.levels.iter().enumerate() {
-            let (g, b) = (
-                crate::protocol::schedule::format_gamma(l.gamma),
-                l.branch.name(),
-            );
-            let key = |r: &&Row, run: &str| {
-                r.get("run").or_else(|| r.get("shape")).map(String::as_str) == Some(run)
-                    && r.get("gamma").map(String::as_str) == Some(g.as_str())
-                    && r.get("branch").map(String::as_str) == Some(b)
-            };
-            let Some(c) = curves.iter().find(|r| key(r, &j.name)) else {
-                continue;
-            };
-            let s = stress.iter().find(|r| key(r, &j.name));
-            let n = num(c, "n")? as usize;
-            let sem = num(c, "sem_phi")?;
-            let sem_area = num(c, "sem_phi_area")?;
-            levels.push(LevelRow {
-                level: i,
-                gamma: num(c, "gamma")?,
-                branch: l.branch,
-                n,
-                mean: num(c, "mean_phi")?,
-                std: num(c, "std_phi")?,
-                sem,
-                mean_area: num(c, "mean_phi_area")?,
-                std_area: sem_area * (n as f64).sqrt(),
-                sem_area,
-                unsettled: 0,
-                tau: None,
-                sem_corr: match s {
-                    Some(s) => num(s, "sem_phi_corr")?,
-                    None => sem,
-                },
-                thin: 0,
-                stress: None,
-            });
-        }
-        if levels.is_empty() {
-            absent.push(j.name.clone());
-            continue;
-        }
-        runs.push(RunData {
-            name: j.name.clone(),
-            dir: figures.to_path_buf(),
-            shape: j.scene.shape_kind(),
-            role: j.role,
-            pile: j.pile.unwrap_or(1),
-            scene: j.scene.clone(),
-            levels,
-            taps: Vec::new(),
-        });
-    }
-    runs.sort_by(|a, b| a.name.cmp(&b.name));
-    Ok((runs, absent))
 }
