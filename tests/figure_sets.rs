@@ -20,7 +20,7 @@ use polytap::sweep::{Manifest, Role};
 use std::path::{Path, PathBuf};
 
 /// The committed sets, by directory name (a set added under docs/figures must be listed).
-const SETS: [&str; 2] = ["quick", "survey"];
+const SETS: [&str; 3] = ["quick", "survey", "survey-2x"];
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/figures")
@@ -193,78 +193,6 @@ fn the_survey_pages_solver_table_is_the_committed_datas() {
         );
         assert!(page.contains(&row), "docs/survey.md lacks the row\n{row}");
     }
-}
-
-/// docs/figures/survey-2x, the survey under the paper's solver, holds only its figures: its
-/// run directories were not kept, so its summary is made from the levels in its figure CSVs
-/// (`reproduce::summarise_figure_csvs`), every claim on single taps not tested. It was made
-/// at b72162e, whose golden hashes are this digest (`git diff b72162e 308e615 -- golden/` is
-/// empty, and 308e615's are those that made docs/figures/survey). `POLYTAP_WRITE_SETS=1`
-/// writes the summary instead of checking it.
-///
-/// It is completed by its rerun (/work/runs/survey-2x, binary 308e615, which writes
-/// /work/runs/rerun.done when it has finished): give that sweep.json the solver and engine
-/// 308e615 did not record, then write the set with its data from this branch's binary —
-///
-/// ```text
-/// python3 -c "import json; p='/work/runs/survey-2x/sweep.json'; m=json.load(open(p)); \
-///   json.dump({'preset': m['preset'], 'solver': 'box2d_2x', \
-///   'engine': '39642494a1da507426451d83f5f6f123', 'runs': m['runs']}, open(p, 'w'), indent=2)"
-/// cargo run --release -- figures --from /work/runs/survey-2x --out docs/figures/survey-2x --with-data
-/// git diff --exit-code docs/figures/survey-2x/figures/*.csv   # the six CSVs unchanged
-/// ```
-///
-/// then add "survey-2x" to SETS, drop this test, and rewrite docs/survey.md's verdict table
-/// (its test prints the rows) and its paragraph on what survey-2x holds.
-const SURVEY_2X_ENGINE: &str = "39642494a1da507426451d83f5f6f123";
-
-#[test]
-fn the_survey_2x_summary_is_its_figure_csvs_levels() {
-    let dir = root().join("survey-2x");
-    assert!(
-        !dir.join("sweep.json").exists(),
-        "survey-2x has its data now: list it in SETS and drop this test"
-    );
-    assert_eq!(
-        SURVEY_2X_ENGINE,
-        fingerprint::engine(),
-        "the engine moved since docs/figures/survey-2x was made: regenerate it"
-    );
-    let s = reproduce::summarise_figure_csvs(
-        &dir,
-        "survey",
-        polytap::config::SolverKind::parse("box2d_2x").unwrap(),
-        2,
-        SURVEY_2X_ENGINE,
-    )
-    .unwrap();
-    let md = summary::to_markdown(&s);
-    let json = format!("{}\n", serde_json::to_string_pretty(&s).unwrap());
-    if std::env::var_os("POLYTAP_WRITE_SETS").is_some() {
-        std::fs::write(dir.join("summary.md"), &md).unwrap();
-        std::fs::write(dir.join("summary.json"), &json).unwrap();
-    }
-    assert!(
-        read(&dir.join("summary.md")) == md,
-        "survey-2x: summary.md is not what its figure CSVs give"
-    );
-    assert!(
-        read(&dir.join("summary.json")) == json,
-        "survey-2x: summary.json is not what its figure CSVs give"
-    );
-    // What the CSVs hold: every coarse run and N = 14's fine runs, each level of its plan.
-    assert_eq!(s.shapes.len(), 19);
-    assert_eq!(s.fine.len(), 1, "N = 14's two realizations, one ensemble");
-    assert!(s.anneals.is_empty());
-    for row in ["6 (anneal)", "13", "15", "17", "18", "19", "20"] {
-        let c = s.claims.iter().find(|c| c.row == row).unwrap();
-        assert_eq!(
-            c.verdict,
-            polytap::report::claims::Verdict::NotTested,
-            "row {row}: without taps it is not tested"
-        );
-    }
-    assert!(s.shapes.iter().all(|x| !x.per_tap));
 }
 
 /// docs/survey.md's table of verdicts under the two solvers is the committed summaries': each
