@@ -1,8 +1,13 @@
-//! The command line: raw arguments → validated options → library calls. Every user mistake
-//! ends as one line on stderr ("error: what, where, what to do") and exit code 2; a run that
-//! fails while running exits 1; an interrupted run (Ctrl-C, SIGTERM) exits 3 after writing a
-//! checkpoint, and a run stopped by `--max-wall` exits 4, both resumable with `--resume`.
-
+//! The command line: raw arguments → validated options → library calls.
+//!
+//! One exit-code rule for every command: a mistake in the input or in a path the user gave
+//! ends as one line on stderr ("error: what, where, what to do") and exit code 2, nothing
+//! written; a failure during the work (a step's bounds check, a full disk, an I/O error) exits
+//! 1; an interrupted run or sweep (Ctrl-C, SIGTERM) exits 3 after writing a checkpoint, and a
+//! run stopped by `--max-wall` exits 4, both resumable. A [`RunError`] carries the kind
+//! ([`code`]); I/O errors get theirs from [`crate::outpath::io_error`]. Messages go through
+//! `warn!` ([`warn_line`]), which never panics on a full or closed stderr, and echo flag values
+//! clipped ([`crate::scene::clip`]).
 use crate::run::{self, RunEnd, RunOptions};
 use crate::rundir::RunError;
 use crate::scene::{Scene, ShapeSpec, preset_text};
