@@ -8,6 +8,7 @@
 //! ([`code`]); I/O errors get theirs from [`crate::outpath::io_error`]. Messages go through
 //! `warn!` ([`warn_line`]), which never panics on a full or closed stderr, and echo flag values
 //! clipped ([`crate::scene::clip`]).
+
 use crate::run::{self, RunEnd, RunOptions};
 use crate::rundir::RunError;
 use crate::scene::{Scene, ShapeSpec, preset_text};
