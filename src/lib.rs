@@ -10,6 +10,8 @@ macro_rules! say {
     ($($t:tt)*) => { $crate::cli::say_line(format_args!($($t)*)) };
 }
 
+#[cfg(feature = "app")]
+pub mod bounded;
 pub mod broadphase;
 #[cfg(feature = "app")]
 pub mod cli;

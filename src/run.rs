@@ -11,11 +11,12 @@ use crate::progress::Progress;
 use crate::protocol::session::{Session, SessionError, Settling, TapEnd};
 use crate::rundir::info::{self, Counts, State};
 use crate::rundir::levels::Levels;
+use crate::rundir::resume::{self, ResumePlan, StatesPlan};
 use crate::rundir::states::{StatesWriter, TapInfo};
 use crate::rundir::taps::{self, TapRow};
-use crate::rundir::{self, CHECKPOINT_FILE, RunError, RunLock};
+use crate::rundir::{self, CHECKPOINT_FILE, Digest, RunError, RunLock};
 use crate::scene::ValidScene;
-use crate::state::checkpoint::CheckpointData;
+use crate::state::checkpoint::{CheckpointData, FilesMark};
 use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -64,48 +65,57 @@ pub fn start(scene: &ValidScene, dir: &Path, opts: &RunOptions) -> Result<RunEnd
     // The directory's refusals first (read-only), so they do not wait for the placement;
     // `rundir::create` checks again under the lock.
     rundir::check_new(dir, opts.force)?;
-    dispatch(scene, dir, None, opts, None)
+    dispatch(scene, dir, None, opts)
 }
 
 /// Continue the run in `dir` from its last checkpoint (or from the start, if it stopped before
-/// the first one).
+/// the first one). Everything the resume trusts is verified first
+/// ([`rundir::resume::verify_resume`]), and the restored state against taps.csv's hash at the
+/// checkpoint's tap, before anything in the directory is written.
 pub fn resume(dir: &Path, opts: &RunOptions) -> Result<RunEnd, RunError> {
     let scene = rundir::read_scene(dir)?;
     let lock = RunLock::acquire(dir)?;
     let ckpt = rundir::read_checkpoint(dir, &scene)?;
-    taps::truncate(dir, ckpt.as_ref().map_or(0, |c| c.taps_done))?;
-    dispatch(&scene, dir, ckpt, opts, Some(lock))
+    let plan = resume::verify_resume(dir, &scene, ckpt.as_ref())?;
+    let resumed = Resumed { lock, ckpt, plan };
+    dispatch(&scene, dir, Some(resumed), opts)
+}
+
+/// What a resume brings to [`drive`]: the directory's lock, the checkpoint, and what was
+/// verified of the files.
+struct Resumed {
+    lock: RunLock,
+    ckpt: Option<CheckpointData>,
+    plan: ResumePlan,
 }
 
 fn dispatch(
     scene: &ValidScene,
     dir: &Path,
-    ckpt: Option<CheckpointData>,
+    resumed: Option<Resumed>,
     opts: &RunOptions,
-    lock: Option<RunLock>,
 ) -> Result<RunEnd, RunError> {
     match scene.scalar_kind() {
-        ScalarKind::Fixed => drive::<Fx>(scene, dir, ckpt, opts, lock),
-        ScalarKind::F64 => drive::<f64>(scene, dir, ckpt, opts, lock),
+        ScalarKind::Fixed => drive::<Fx>(scene, dir, resumed, opts),
+        ScalarKind::F64 => drive::<f64>(scene, dir, resumed, opts),
     }
 }
 
-/// Drive the run (`lock`: the directory's lock when resuming; a new run takes it once its
-/// particles are placed). A failure during the run is recorded in run.json (`failed`, with the
-/// reason, while the lock is held), so the directory never claims to be running after an
-/// error.
+/// Drive the run (`resumed`: the lock, checkpoint and verified files when resuming; a new run
+/// takes its directory once its particles are placed). A failure during the run is recorded
+/// in run.json (`failed`, with the reason, while the lock is held), so the directory never
+/// claims to be running after an error.
 fn drive<S: Scalar>(
     scene: &ValidScene,
     dir: &Path,
-    ckpt: Option<CheckpointData>,
+    resumed: Option<Resumed>,
     opts: &RunOptions,
-    lock: Option<RunLock>,
 ) -> Result<RunEnd, RunError> {
     let started = Instant::now();
     let Some(mut session) = scene.session_until::<S>(Some(&opts.stop))? else {
         if !opts.quiet {
             let label = opts.label.as_deref().map(|l| format!("{l}: "));
-            let after = if lock.is_some() {
+            let after = if resumed.is_some() {
                 format!(
                     "nothing was lost; continue with: polytap run --resume {}",
                     dir.display()
@@ -120,20 +130,34 @@ fn drive<S: Scalar>(
         }
         return Ok(RunEnd::Interrupted);
     };
-    // A new run takes its directory now that the particles are placed; held to the end.
-    let _lock = match lock {
-        Some(l) => l,
-        None => rundir::create(dir, scene, opts.force)?,
+    let every = scene.output.states.map(|o| o.every as u64);
+    // The directory, held to the end; the files to go on from.
+    let (_lock, ckpt, taps_digest, states) = match resumed {
+        None => {
+            let lock = rundir::create(dir, scene, opts.force)?;
+            let states = every.map(|e| StatesWriter::resume(dir, e, StatesPlan::fresh()));
+            (lock, None, Digest::of(&taps::header_bytes()), states)
+        }
+        Some(Resumed { lock, ckpt, plan }) => {
+            // The checkpoint's state must be the one taps.csv records at its tap: checked
+            // before anything is written.
+            if let Some(c) = &ckpt {
+                restore(&mut session, c, dir, plan.expect_hash.as_deref())?;
+            }
+            if let Some(note) = &plan.note {
+                // Even when quiet: the check was weaker than a resume's.
+                eprintln!("{note}");
+            }
+            taps::rewrite(dir, &plan.taps)?;
+            let states = match (every, plan.states) {
+                (Some(e), Some(p)) => Some(StatesWriter::resume(dir, e, p)),
+                _ => None,
+            };
+            (lock, ckpt, plan.taps_digest, states)
+        }
     };
+    let states = states.transpose()?;
     let done = ckpt.as_ref().map_or(0, |c| c.taps_done);
-    let states = match scene.output.states {
-        Some(o) => Some(StatesWriter::open(
-            dir,
-            o.every as u64,
-            ckpt.as_ref().map(|c| c.taps_done),
-        )?),
-        None => None,
-    };
     let mut run = Writer {
         scene,
         dir,
@@ -144,6 +168,7 @@ fn drive<S: Scalar>(
             ..Counts::default()
         },
         started,
+        taps: taps::Appender::open(dir, taps_digest)?,
         states,
         progress: Progress::new(
             opts.label.as_deref(),
@@ -166,6 +191,29 @@ fn drive<S: Scalar>(
     r
 }
 
+/// Restore the session to checkpoint `c`; its state hash must be `expect` (taps.csv's at the
+/// checkpoint's tap, when there is one to compare with).
+fn restore<S: Scalar>(
+    s: &mut Session<S>,
+    c: &CheckpointData,
+    dir: &Path,
+    expect: Option<&str>,
+) -> Result<(), RunError> {
+    let path = dir.join(CHECKPOINT_FILE);
+    s.restore(c)
+        .map_err(|e| RunError::Input(format!("{}: {e}", path.display())))?;
+    let got = s.hash().to_string();
+    match expect {
+        Some(want) if want != got => Err(RunError::Input(format!(
+            "{}: the checkpoint's state is not the one {} records after tap {} (hash {got}, recorded {want}); the run directory was edited — restore it, or start again with --force",
+            path.display(),
+            dir.join(rundir::TAPS_FILE).display(),
+            c.taps_done
+        ))),
+        _ => Ok(()),
+    }
+}
+
 /// What a run writes while its session goes on, and the counts for run.json.
 struct Writer<'a> {
     scene: &'a ValidScene,
@@ -174,6 +222,8 @@ struct Writer<'a> {
     fp: String,
     counts: Counts,
     started: Instant,
+    /// taps.csv, appended to.
+    taps: taps::Appender,
     /// The microstates, when the scene asks for them (`[output] states`).
     states: Option<StatesWriter>,
     progress: Progress,
@@ -193,12 +243,19 @@ impl Writer<'_> {
         )
     }
 
-    /// The checkpoint, after the states stored so far are durable.
+    /// The checkpoint, after the rows and states so far are durable, with the marks of what
+    /// it counts on (each file's length and digest, taken after the sync).
     fn checkpoint<S: Scalar>(&mut self, s: &Session<S>) -> Result<(), RunError> {
+        self.taps.sync()?;
         if let Some(st) = &mut self.states {
             st.sync()?;
         }
-        rundir::write_checkpoint(self.dir, &self.fp, &s.checkpoint(self.scene.to_toml()))
+        let mut data = s.checkpoint(self.scene.to_toml());
+        data.files = Some(FilesMark {
+            taps: self.taps.mark(),
+            states: self.states.as_ref().map(StatesWriter::mark),
+        });
+        rundir::write_checkpoint(self.dir, &self.fp, &data)
     }
 
     /// Store the state after tap `info.tap`, if the scene asks for it.
@@ -221,9 +278,7 @@ impl Writer<'_> {
         ckpt: Option<CheckpointData>,
     ) -> Result<Option<RunEnd>, RunError> {
         if let Some(c) = ckpt {
-            s.restore(&c).map_err(|e| {
-                RunError::Input(format!("{}: {e}", self.dir.join(CHECKPOINT_FILE).display()))
-            })?;
+            // Restored (and checked) by `drive`.
             self.counts.taps_done = c.taps_done;
             self.counts.preparation_steps = c.preparation_steps;
             self.counts.preparation_settled = c.preparation_settled;
@@ -291,7 +346,6 @@ impl Writer<'_> {
             self.counts.unsettled_taps += u64::from(!r.settled);
         }
         self.info(State::Running, None)?;
-        let mut out = taps::Appender::open(self.dir)?;
         let every = self.scene.protocol.checkpoint_every as u64;
         let first = s.taps_done();
         let mut last_checkpoint = first;
@@ -312,7 +366,7 @@ impl Writer<'_> {
                 }
             };
             let row = TapRow::of(&rec);
-            out.append(&row)?;
+            self.taps.append(&row)?;
             self.store(s, || TapInfo::of(&rec))?;
             self.counts.steps_this_session += rec.steps;
             self.counts.taps_done = rec.tap;
@@ -322,7 +376,6 @@ impl Writer<'_> {
                 levels.write(self.dir, &schedule, rec.level + 1)?;
             }
             if rec.tap % every == 0 || rec.tap == total {
-                out.sync()?;
                 self.checkpoint(s)?;
                 last_checkpoint = rec.tap;
             }
@@ -330,7 +383,6 @@ impl Writer<'_> {
             self.progress.tap(&row, total, elapsed, rec.tap - first);
         };
         if s.taps_done() != last_checkpoint {
-            out.sync()?;
             self.checkpoint(s)?;
         }
         let completed = (s.taps_done() / schedule.taps_per_level) as usize;

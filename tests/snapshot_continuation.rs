@@ -49,6 +49,7 @@ fn through_bytes(snap: &WorldSnapshot) -> WorldSnapshot {
         rng_state: 1,
         rng_inc: 1,
         world: snap.clone(),
+        files: None,
     };
     let bytes = checkpoint::encode(&data, "test");
     checkpoint::decode(&bytes, "test").unwrap().world

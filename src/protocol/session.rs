@@ -308,6 +308,7 @@ impl<S: Scalar> Session<S> {
             rng_state,
             rng_inc,
             world: WorldSnapshot::capture(&self.world),
+            files: None,
         }
     }
 

@@ -8,7 +8,7 @@
 //! | `taps.csv` | one row per tap: tap, Γ, branch, level, φ, φ_area, H, steps, settled, state hash | [`taps`] | appended after every tap |
 //! | `levels.csv` | per level: Γ, branch, n, mean/std/SEM of φ and φ_area over the averaged settled taps, unsettled taps, τ, corrected SEM | [`levels`] | rewritten (atomically) after every level |
 //! | `run.json` | versions, build, config hash, fingerprint, status, counts, wall time, the scene | [`info`] | at the start, each state change, the end |
-//! | `checkpoint.bin` | the state at the last checkpointed tap boundary | [`write_checkpoint`], [`read_checkpoint`] (format: `state::checkpoint`) | every `checkpoint_every` taps, at the end, on interruption |
+//! | `checkpoint.bin` | the state at the last checkpointed tap boundary, and the marks (length, BLAKE3) of the prefix of taps.csv and `states/` it counts on, which a resume verifies first ([`resume`]) | [`write_checkpoint`], [`read_checkpoint`] (format: `state::checkpoint`) | every `checkpoint_every` taps, at the end, on interruption |
 //! | `run.lock` | the pid and host of the process working in the directory | [`lock`] | while a run works in it |
 //! | `states/` | with `[output] states`: the microstate (particles, contacts, box) of the deposit and every K-th tap | [`states`] | appended after each stored tap |
 //!
@@ -20,15 +20,17 @@
 pub mod info;
 pub mod levels;
 pub mod lock;
+pub mod resume;
 pub mod states;
 pub mod taps;
 
 pub use info::RunStatus;
 pub use lock::RunLock;
 
+use crate::bounded::{self, Kind};
 use crate::num::ScalarKind;
 use crate::scene::{Scene, ValidScene};
-use crate::state::checkpoint::{self, CheckpointData, CheckpointError, write_atomic};
+use crate::state::checkpoint::{self, CheckpointData, CheckpointError, FileMark, write_atomic};
 use crate::state::hash::StateHash;
 use core::fmt;
 use std::path::Path;
@@ -58,6 +60,44 @@ pub const RUN_FILES: [&str; 14] = [
     "states/bodies.csv.gz",
     "states/contacts.csv.gz",
 ];
+
+/// A running BLAKE3 of the bytes written to a file so far (seeded with the bytes it already
+/// held): what a checkpoint records of taps.csv and the states ([`FileMark`]), kept as the
+/// rows are appended so that nothing is read back to take the mark.
+#[derive(Clone, Debug, Default)]
+pub struct Digest {
+    len: u64,
+    hasher: blake3::Hasher,
+}
+
+impl Digest {
+    /// The digest of `bytes`.
+    pub fn of(bytes: &[u8]) -> Digest {
+        let mut d = Digest::default();
+        d.update(bytes);
+        d
+    }
+
+    pub fn update(&mut self, bytes: &[u8]) {
+        self.hasher.update(bytes);
+        self.len += bytes.len() as u64;
+    }
+
+    pub fn len(&self) -> u64 {
+        self.len
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    pub fn mark(&self) -> FileMark {
+        FileMark {
+            len: self.len,
+            blake3: *self.hasher.finalize().as_bytes(),
+        }
+    }
+}
 
 /// Why a run could not go on.
 #[derive(Debug)]
@@ -116,13 +156,15 @@ pub fn fingerprint(scene: &Scene) -> String {
 /// The resolved scene of an existing run directory.
 pub fn read_scene(dir: &Path) -> Result<ValidScene, RunError> {
     let path = dir.join(SCENE_FILE);
-    let text = std::fs::read_to_string(&path).map_err(|e| {
-        RunError::Input(format!(
-            "{} is not a run directory: cannot read {}: {e}",
-            dir.display(),
-            path.display()
-        ))
-    })?;
+    let text = bounded::read_string(&path, Kind::Scene)
+        .map_err(|e| RunError::Input(format!("{} is not a run directory: {e}", dir.display())))?
+        .ok_or_else(|| {
+            RunError::Input(format!(
+                "{} is not a run directory: cannot read {}: No such file or directory (os error 2)",
+                dir.display(),
+                path.display()
+            ))
+        })?;
     Scene::from_toml(&text).map_err(|e| RunError::Input(format!("{}: {e}", path.display())))
 }
 
@@ -243,8 +285,10 @@ pub fn write_checkpoint(dir: &Path, fp: &str, data: &CheckpointData) -> Result<(
 /// build, scalar or scene is refused with the reason.
 pub fn read_checkpoint(dir: &Path, scene: &ValidScene) -> Result<Option<CheckpointData>, RunError> {
     let path = dir.join(CHECKPOINT_FILE);
-    match std::fs::read(&path) {
-        Ok(bytes) => {
+    let bytes = bounded::read(&path, Kind::Checkpoint)
+        .map_err(|e| RunError::Input(format!("cannot read the checkpoint: {e}")))?;
+    match bytes {
+        Some(bytes) => {
             let data = checkpoint::decode(&bytes, &fingerprint(scene))
                 .map_err(|e| RunError::Input(format!("{}: {e}", path.display())))?;
             if data.scene_toml != scene.to_toml() {
@@ -256,7 +300,7 @@ pub fn read_checkpoint(dir: &Path, scene: &ValidScene) -> Result<Option<Checkpoi
             }
             Ok(Some(data))
         }
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+        None => {
             let rows = taps::read(dir)?.len();
             if rows > 0 {
                 return Err(RunError::Input(format!(
@@ -268,9 +312,5 @@ pub fn read_checkpoint(dir: &Path, scene: &ValidScene) -> Result<Option<Checkpoi
             }
             Ok(None)
         }
-        Err(e) => Err(RunError::Input(format!(
-            "cannot read the checkpoint {}: {e}",
-            path.display()
-        ))),
     }
 }

@@ -44,14 +44,17 @@
 //! 0.9.1 as Cargo.lock pins them).
 #![allow(clippy::float_arithmetic)]
 
-use super::{RunError, io_failed};
+use super::resume::{self, StatesPlan};
+use super::{Digest, RunError, io_failed};
+use crate::bounded::{self, Kind};
 use crate::contact::{WALL_FLOOR, WALL_LEFT, WALL_RIGHT};
 use crate::measure::{PackingFraction, impulse_time};
 use crate::num::{Fx, Scalar};
 use crate::protocol::schedule::{Branch, format_gamma};
 use crate::protocol::session::TapRecord;
 use crate::state::checkpoint::{
-    BodySnapshot, CheckpointData, ContactSnapshot, PointSnapshot, WorldSnapshot, bits, write_atomic,
+    BodySnapshot, CheckpointData, ContactSnapshot, PointSnapshot, StatesMark, WorldSnapshot, bits,
+    write_atomic,
 };
 use crate::state::hash::StateHash;
 use crate::world::World;
@@ -207,65 +210,40 @@ fn member(text: &str) -> Vec<u8> {
     gz.finish().expect("compressing into memory cannot fail")
 }
 
-/// Appends the states of a run (see the module's documentation for the layout).
+/// Appends the states of a run (see the module's documentation for the layout), keeping the
+/// running digests of its three files (the marks a checkpoint records).
 pub struct StatesWriter {
     dir: PathBuf,
     every: u64,
     bodies: File,
     contacts: File,
     index: File,
-    bodies_end: u64,
-    contacts_end: u64,
+    digests: [Digest; 3],
 }
 
 impl StatesWriter {
     /// Open the states of the run in `run` for appending: `done` is the checkpoint's tap
-    /// count (`None` when the run has no checkpoint yet: nothing is stored). Rows beyond it
-    /// are dropped and the `.csv.gz` files cut to match; missing or duplicated rows up to it
-    /// (an edited directory) are refused, naming the taps.
+    /// count (`None` when the run has no checkpoint yet: nothing is stored). Checked as a
+    /// version-1 checkpoint's states are ([`resume::verify_states`]): rows beyond `done` are
+    /// dropped and the `.csv.gz` files cut to match; missing or duplicated rows up to it (an
+    /// edited directory) are refused, naming the taps.
     pub fn open(run: &Path, every: u64, done: Option<u64>) -> Result<StatesWriter, RunError> {
+        let plan = resume::verify_states(run, every, done, None)?;
+        Self::resume(run, every, plan)
+    }
+
+    /// Go on from what a resume verified (`plan`): the index rewritten to the verified rows,
+    /// the `.csv.gz` files cut to the verified bytes (created only when nothing is stored).
+    pub fn resume(run: &Path, every: u64, plan: StatesPlan) -> Result<StatesWriter, RunError> {
         let dir = dir_of(run);
-        std::fs::create_dir_all(&dir).map_err(|e| io_failed("cannot create", &dir, e))?;
+        let fresh = plan.bodies.is_empty() && plan.contacts.is_empty();
+        if fresh {
+            std::fs::create_dir_all(&dir).map_err(|e| io_failed("cannot create", &dir, e))?;
+        }
         let index_path = dir.join(INDEX_FILE);
-        let rows = if index_path.exists() {
-            read_index(&index_path)?
-        } else {
-            Vec::new()
-        };
-        let kept: Vec<IndexRow> = match done {
-            Some(d) => rows.into_iter().filter(|r| r.tap <= d).collect(),
-            None => Vec::new(),
-        };
-        let expected: Vec<u64> = done.map_or(Vec::new(), |d| stored_taps(every, d).collect());
-        let found: Vec<u64> = kept.iter().map(|r| r.tap).collect();
-        if found != expected {
-            let missing: Vec<String> = expected
-                .iter()
-                .filter(|t| !found.contains(t))
-                .map(u64::to_string)
-                .collect();
-            return Err(RunError::Input(format!(
-                "{}: the run's checkpoint is at tap {} and every {every}-th state should be stored, but {}; the states directory was edited or lost — start the run again with --force (or start a new run without [output] states)",
-                index_path.display(),
-                done.unwrap_or(0),
-                if missing.is_empty() {
-                    format!("the index lists taps {found:?}")
-                } else {
-                    format!("taps {} are missing", missing.join(", "))
-                }
-            )));
-        }
-        let (bodies_end, contacts_end) = kept
-            .last()
-            .map_or((0, 0), |r| (r.bodies.end, r.contacts.end));
-        let bodies = cut(&dir.join(BODIES_FILE), bodies_end)?;
-        let contacts = cut(&dir.join(CONTACTS_FILE), contacts_end)?;
-        let mut text = format!("{INDEX_HEADER}\n");
-        for r in &kept {
-            text.push_str(&r.line);
-            text.push('\n');
-        }
-        write_atomic(&index_path, text.as_bytes())
+        let bodies = cut(&dir.join(BODIES_FILE), plan.bodies.len(), fresh)?;
+        let contacts = cut(&dir.join(CONTACTS_FILE), plan.contacts.len(), fresh)?;
+        write_atomic(&index_path, &plan.index)
             .map_err(|e| io_failed("cannot write", &index_path, e))?;
         let index = OpenOptions::new()
             .append(true)
@@ -277,9 +255,17 @@ impl StatesWriter {
             bodies,
             contacts,
             index,
-            bodies_end,
-            contacts_end,
+            digests: [plan.bodies, plan.contacts, plan.index_digest],
         })
+    }
+
+    /// The length and digest of each file's bytes so far (durable after [`StatesWriter::sync`]).
+    pub fn mark(&self) -> StatesMark {
+        StatesMark {
+            bodies: self.digests[0].mark(),
+            contacts: self.digests[1].mark(),
+            index: self.digests[2].mark(),
+        }
     }
 
     /// Whether tap `tap`'s state is to be stored.
@@ -295,14 +281,12 @@ impl StatesWriter {
         w: &World<S>,
         rng: (u64, u64),
     ) -> Result<(), RunError> {
-        let b = member(&bodies_csv(info.tap, w, self.bodies_end == 0));
-        let c = member(&contacts_csv(info.tap, w, self.contacts_end == 0));
+        let b = member(&bodies_csv(info.tap, w, self.digests[0].is_empty()));
+        let c = member(&contacts_csv(info.tap, w, self.digests[1].is_empty()));
         let box_ = w.container();
         let (box_y, box_vy) = (box_.y, box_.vy);
         self.write(BODIES_FILE, &b)?;
         self.write(CONTACTS_FILE, &c)?;
-        self.bodies_end += b.len() as u64;
-        self.contacts_end += c.len() as u64;
         let (level, branch) = match info.level {
             Some((l, br)) => (l.to_string(), br.name()),
             None => ("-1".to_string(), "deposit"),
@@ -322,21 +306,23 @@ impl StatesWriter {
             w.quiet_steps(),
             rng.0,
             rng.1,
-            self.bodies_end,
-            self.contacts_end,
+            self.digests[0].len(),
+            self.digests[1].len(),
             info.hash
         );
         self.write(INDEX_FILE, line.as_bytes())
     }
 
     fn write(&mut self, name: &str, bytes: &[u8]) -> Result<(), RunError> {
-        let f = match name {
-            BODIES_FILE => &mut self.bodies,
-            CONTACTS_FILE => &mut self.contacts,
-            _ => &mut self.index,
+        let (f, d) = match name {
+            BODIES_FILE => (&mut self.bodies, &mut self.digests[0]),
+            CONTACTS_FILE => (&mut self.contacts, &mut self.digests[1]),
+            _ => (&mut self.index, &mut self.digests[2]),
         };
         f.write_all(bytes)
-            .map_err(|e| io_failed("cannot write", &self.dir.join(name), e))
+            .map_err(|e| io_failed("cannot write", &self.dir.join(name), e))?;
+        d.update(bytes);
+        Ok(())
     }
 
     /// Make everything appended so far durable, the members before the index (called before
@@ -354,10 +340,11 @@ impl StatesWriter {
     }
 }
 
-/// Open `path` for appending, created if absent, cut to `len` bytes (which it must have).
-fn cut(path: &Path, len: u64) -> Result<File, RunError> {
+/// Open `path` for appending, cut to `len` bytes (which it must have); created if absent only
+/// when `fresh` (nothing stored yet).
+fn cut(path: &Path, len: u64, fresh: bool) -> Result<File, RunError> {
     let f = OpenOptions::new()
-        .create(true)
+        .create(fresh)
         .read(true)
         .append(true)
         .open(path)
@@ -406,7 +393,56 @@ pub struct IndexRow {
 
 /// The complete rows of an index file (a torn last line — no newline — is left out).
 fn read_index(path: &Path) -> Result<Vec<IndexRow>, RunError> {
-    let text = std::fs::read_to_string(path).map_err(|e| io_failed("cannot read", path, e))?;
+    let bytes = bounded::read(path, Kind::StatesIndex)?
+        .ok_or_else(|| io_failed("cannot read", path, std::io::ErrorKind::NotFound.into()))?;
+    parse_index(path, &bytes)
+}
+
+/// The stored taps up to `done` that `rows` (an index's) list must be those a run storing every
+/// `every`-th state has stored: the rows kept, or an error naming the taps missing or extra.
+pub(super) fn check_stored(
+    index_path: &Path,
+    rows: Vec<IndexRow>,
+    every: u64,
+    done: u64,
+) -> Result<Vec<IndexRow>, RunError> {
+    let kept: Vec<IndexRow> = rows.into_iter().filter(|r| r.tap <= done).collect();
+    let expected: Vec<u64> = stored_taps(every, done).collect();
+    let found: Vec<u64> = kept.iter().map(|r| r.tap).collect();
+    if found != expected {
+        let missing: Vec<String> = expected
+            .iter()
+            .filter(|t| !found.contains(t))
+            .map(u64::to_string)
+            .collect();
+        return Err(RunError::Input(format!(
+            "{}: the run's checkpoint is at tap {done} and every {every}-th state should be stored, but {}; the states directory was edited or lost — start the run again with --force (or start a new run without [output] states)",
+            index_path.display(),
+            if missing.is_empty() {
+                format!("the index lists taps {found:?}")
+            } else {
+                format!("taps {} are missing", missing.join(", "))
+            }
+        )));
+    }
+    Ok(kept)
+}
+
+/// The complete rows of an index file's bytes (see [`read_index`]).
+pub(super) fn parse_index(path: &Path, bytes: &[u8]) -> Result<Vec<IndexRow>, RunError> {
+    let text = String::from_utf8_lossy(bytes);
+    if let Some(l) = text
+        .lines()
+        .find(|l| l.len() > Kind::StatesIndex.line_cap())
+    {
+        return Err(RunError::Input(format!(
+            "{}: a line of {} bytes, more than the {} a line of {} can have",
+            path.display(),
+            l.len(),
+            Kind::StatesIndex.line_cap(),
+            Kind::StatesIndex.name()
+        )));
+    }
     let bad = |what: String| RunError::Input(format!("{}: {what}", path.display()));
     let mut lines = text.split_inclusive('\n');
     let header: Vec<&str> = lines
@@ -476,7 +512,7 @@ fn read_index(path: &Path) -> Result<Vec<IndexRow>, RunError> {
             || row.contacts.end <= c0
         {
             return Err(bad(format!(
-                "row {} (tap {}) is out of order",
+                "row {} (tap {}) is out of order: rows were reordered, duplicated or removed, or their offsets edited",
                 k + 1,
                 row.tap
             )));
@@ -560,8 +596,12 @@ fn member_rows(
     range: &std::ops::Range<u64>,
     header: &str,
 ) -> Result<Vec<Vec<String>>, RunError> {
-    let mut f = File::open(path)
-        .map_err(|e| RunError::Input(format!("cannot open {}: {e}", path.display())))?;
+    let mut f = bounded::open(path, Kind::StatesMember)?.ok_or_else(|| {
+        RunError::Input(format!(
+            "cannot open {}: No such file or directory (os error 2)",
+            path.display()
+        ))
+    })?;
     let len = f.metadata().map_or(0, |m| m.len());
     if range.end > len {
         return Err(RunError::Input(format!(
@@ -577,7 +617,7 @@ fn member_rows(
     f.read_exact(&mut raw)
         .map_err(|e| io_failed("cannot read", path, e))?;
     let mut text = String::new();
-    flate2::read::GzDecoder::new(&raw[..])
+    bounded::decompressed(&raw[..], Kind::StatesMember)
         .read_to_string(&mut text)
         .map_err(|e| {
             RunError::Input(format!(
@@ -750,6 +790,7 @@ impl StoredState {
                 quiet_steps: r.quiet_steps,
                 contacts,
             },
+            files: None,
         })
     }
 }

@@ -15,9 +15,11 @@
 //! uninterrupted one.
 #![allow(clippy::float_arithmetic)]
 
-use super::{RunError, TAPS_FILE, io_failed};
+use super::{Digest, RunError, TAPS_FILE, io_failed};
+use crate::bounded::{self, Kind};
 use crate::protocol::schedule::{Branch, format_gamma};
 use crate::protocol::session::TapRecord;
+use crate::state::checkpoint::FileMark;
 use crate::state::checkpoint::write_atomic;
 use std::fs::{File, OpenOptions};
 use std::io::{BufRead, BufReader, Write};
@@ -107,10 +109,10 @@ impl TapRow {
 }
 
 /// Where each column is in a file's rows, from its header.
-struct Layout([usize; COLUMNS.len()], Option<[usize; ADDED.len()]>);
+pub(super) struct Layout([usize; COLUMNS.len()], Option<[usize; ADDED.len()]>);
 
 impl Layout {
-    fn of(header: &str, path: &Path) -> Result<Layout, RunError> {
+    pub(super) fn of(header: &str, path: &Path) -> Result<Layout, RunError> {
         let names: Vec<&str> = header.trim_end().split(',').collect();
         let mut idx = [0; COLUMNS.len()];
         for (slot, want) in idx.iter_mut().zip(COLUMNS) {
@@ -128,7 +130,7 @@ impl Layout {
         Ok(Layout(idx, added.map(|v| [v[0], v[1], v[2], v[3]])))
     }
 
-    fn parse(&self, line: &str) -> Option<TapRow> {
+    pub(super) fn parse(&self, line: &str) -> Option<TapRow> {
         let f: Vec<&str> = line.split(',').collect();
         let get = |k: usize| f.get(self.0[k]).copied();
         let (thin, sigma) = match self.1 {
@@ -174,8 +176,8 @@ pub fn read_any(dir: &Path) -> Result<Vec<TapRow>, RunError> {
     if plain.exists() || !gz.exists() {
         return read_file(&plain);
     }
-    let f = File::open(&gz).map_err(|e| io_failed("cannot read", &gz, e))?;
-    read_lines(BufReader::new(flate2::read::GzDecoder::new(f)), &gz)
+    let f = bounded::open_existing(&gz, Kind::Taps)?;
+    read_lines(BufReader::new(bounded::decompressed(f, Kind::Taps)), &gz)
 }
 
 /// Write `dir`'s taps.csv compressed to `dest` (a committed figure set's copy): gzip with a
@@ -183,7 +185,8 @@ pub fn read_any(dir: &Path) -> Result<Vec<TapRow>, RunError> {
 /// bytes. Written atomically.
 pub fn write_gz(dir: &Path, dest: &Path) -> Result<(), RunError> {
     let src = dir.join(TAPS_FILE);
-    let text = std::fs::read(&src).map_err(|e| io_failed("cannot read", &src, e))?;
+    let text = bounded::read(&src, Kind::Taps)?
+        .ok_or_else(|| io_failed("cannot read", &src, std::io::ErrorKind::NotFound.into()))?;
     let mut gz = flate2::GzBuilder::new()
         .mtime(0)
         .write(Vec::new(), flate2::Compression::best());
@@ -198,24 +201,22 @@ pub fn write_gz(dir: &Path, dest: &Path) -> Result<(), RunError> {
 
 /// All rows of a taps.csv file (see [`read`]).
 pub fn read_file(path: &Path) -> Result<Vec<TapRow>, RunError> {
-    let f = match File::open(path) {
-        Ok(f) => f,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
-        Err(e) => return Err(io_failed("cannot read", path, e)),
-    };
-    read_lines(BufReader::new(f), path)
+    match bounded::open(path, Kind::Taps)? {
+        Some(f) => read_lines(BufReader::new(f), path),
+        None => Ok(Vec::new()),
+    }
 }
 
 /// The rows of a taps.csv's text read from `r` (`path` names it in errors).
 fn read_lines(r: impl BufRead, path: &Path) -> Result<Vec<TapRow>, RunError> {
-    let mut lines = r.lines();
+    let mut lines = bounded::lines(r, Kind::Taps, path);
     let layout = match lines.next() {
         None => return Ok(Vec::new()),
-        Some(h) => Layout::of(&h.map_err(|e| io_failed("cannot read", path, e))?, path)?,
+        Some(h) => Layout::of(&h?, path)?,
     };
     let mut rows = Vec::new();
     for line in lines {
-        let line = line.map_err(|e| io_failed("cannot read", path, e))?;
+        let line = line?;
         if line.is_empty() {
             continue;
         }
@@ -227,56 +228,55 @@ fn read_lines(r: impl BufRead, path: &Path) -> Result<Vec<TapRow>, RunError> {
     Ok(rows)
 }
 
-/// Keep the header and the rows of taps `1..=taps_done` (the rest is redone bit-exactly). The
-/// file's own header is kept (its rows are kept as written, whatever their column order).
-pub fn truncate(dir: &Path, taps_done: u64) -> Result<(), RunError> {
+/// Replace taps.csv with `prefix`: the header and rows a resume verified
+/// ([`super::resume::verify_resume`]); the rows after it are redone bit-exactly.
+pub fn rewrite(dir: &Path, prefix: &[u8]) -> Result<(), RunError> {
     let path = dir.join(TAPS_FILE);
-    let rows = read_file(&path)?;
-    let header = std::fs::read_to_string(&path)
-        .ok()
-        .and_then(|t| t.lines().next().map(str::to_string))
-        .filter(|h| !h.is_empty())
-        .unwrap_or_else(|| TAPS_HEADER.to_string());
-    let mut out = format!("{header}\n");
-    for r in rows.iter().filter(|r| r.tap <= taps_done) {
-        out.push_str(&r.line);
-        out.push('\n');
-    }
-    let kept = rows.iter().filter(|r| r.tap <= taps_done).count() as u64;
-    if kept != taps_done {
-        return Err(RunError::Input(format!(
-            "{} has {kept} rows up to tap {taps_done} but the checkpoint is at tap {taps_done}; the run directory was edited",
-            path.display()
-        )));
-    }
-    write_atomic(&path, out.as_bytes()).map_err(|e| io_failed("cannot write", &path, e))
+    write_atomic(&path, prefix).map_err(|e| io_failed("cannot write", &path, e))
+}
+
+/// The bytes of a new taps.csv: the header only.
+pub fn header_bytes() -> Vec<u8> {
+    format!("{TAPS_HEADER}\n").into_bytes()
 }
 
 /// A new taps.csv: the header only.
 pub fn create(dir: &Path) -> std::io::Result<()> {
-    write_atomic(&dir.join(TAPS_FILE), format!("{TAPS_HEADER}\n").as_bytes())
+    write_atomic(&dir.join(TAPS_FILE), &header_bytes())
 }
 
-/// Appends rows to an existing taps.csv.
+/// Appends rows to an existing taps.csv, keeping the running digest of its bytes (the mark a
+/// checkpoint records).
 pub struct Appender {
     file: File,
     path: PathBuf,
+    digest: Digest,
 }
 
 impl Appender {
-    pub fn open(dir: &Path) -> Result<Appender, RunError> {
+    /// `digest`: of the bytes the file holds now (its header, or the prefix a resume verified
+    /// and wrote).
+    pub fn open(dir: &Path, digest: Digest) -> Result<Appender, RunError> {
         let path = dir.join(TAPS_FILE);
         let file = OpenOptions::new()
             .append(true)
             .open(&path)
             .map_err(|e| io_failed("cannot open", &path, e))?;
-        Ok(Appender { file, path })
+        Ok(Appender { file, path, digest })
     }
 
     pub fn append(&mut self, row: &TapRow) -> Result<(), RunError> {
+        let bytes = format!("{}\n", row.line);
         self.file
-            .write_all(format!("{}\n", row.line).as_bytes())
-            .map_err(|e| io_failed("cannot append to", &self.path, e))
+            .write_all(bytes.as_bytes())
+            .map_err(|e| io_failed("cannot append to", &self.path, e))?;
+        self.digest.update(bytes.as_bytes());
+        Ok(())
+    }
+
+    /// The length and digest of everything written so far (durable after [`Appender::sync`]).
+    pub fn mark(&self) -> FileMark {
+        self.digest.mark()
     }
 
     /// Make the rows so far durable (before a checkpoint that counts them is written).
@@ -343,26 +343,6 @@ mod tests {
             ..r.clone()
         };
         assert_eq!(strip(&other[0]), strip(&plain[0]));
-    }
-
-    #[test]
-    fn truncating_keeps_the_files_own_header_above_its_rows() {
-        let d = scratch("truncate");
-        let names: Vec<&str> = TAPS_HEADER.split(',').rev().collect();
-        let values: Vec<&str> = ROW.split(',').rev().collect();
-        let second = ROW.replacen("1,", "2,", 1);
-        let values2: Vec<&str> = second.split(',').rev().collect();
-        let text = format!(
-            "{}\n{}\n{}\n",
-            names.join(","),
-            values.join(","),
-            values2.join(",")
-        );
-        std::fs::write(d.join(TAPS_FILE), &text).unwrap();
-        truncate(&d, 1).unwrap();
-        let kept = std::fs::read_to_string(d.join(TAPS_FILE)).unwrap();
-        assert_eq!(kept, format!("{}\n{}\n", names.join(","), values.join(",")));
-        assert_eq!(read(&d).unwrap().len(), 1);
     }
 
     #[test]

@@ -12,6 +12,12 @@
 //! payload   bincode 2 (standard config) of `CheckpointData` via serde
 //! ```
 //!
+//! Version 2 adds [`CheckpointData::files`], the marks of the run's files (length and BLAKE3
+//! of the durable prefix of taps.csv and, when states are stored, of the three files of
+//! `states/`), so a resume can check that nothing it trusts was edited. Version 1 (without
+//! the marks) is still read, with `files: None`; what is written is always version 2. The
+//! marks are not part of any state hash.
+//!
 //! The world part of the payload is a [`WorldSnapshot`]: the same fields the canonical state
 //! hash covers, as raw integer bits, so it is exact for both scalars and restoring it gives
 //! back the same state hash. Files are written atomically (temporary file, fsync, rename,
@@ -29,7 +35,9 @@ use std::io::Write;
 use std::path::Path;
 
 pub const CHECKPOINT_MAGIC: &[u8; 8] = b"polytap\x01";
-pub const CHECKPOINT_VERSION: u32 = 1;
+pub const CHECKPOINT_VERSION: u32 = 2;
+/// The first version, without the file marks: still read.
+pub const CHECKPOINT_VERSION_V1: u32 = 1;
 
 /// A world's dynamic state as raw bits.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -239,6 +247,43 @@ pub struct CheckpointData {
     pub rng_state: u64,
     pub rng_inc: u64,
     pub world: WorldSnapshot,
+    /// The run's files as they were when the checkpoint was written (`None` only for a
+    /// version-1 checkpoint, or data not written by a run).
+    pub files: Option<FilesMark>,
+}
+
+/// A file's durable prefix: its first `len` bytes and their BLAKE3.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FileMark {
+    pub len: u64,
+    pub blake3: [u8; 32],
+}
+
+/// The run's files a checkpoint counts on: taps.csv, and the states when they are stored.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FilesMark {
+    pub taps: FileMark,
+    pub states: Option<StatesMark>,
+}
+
+/// `states/index.csv`, `states/bodies.csv.gz`, `states/contacts.csv.gz`.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct StatesMark {
+    pub index: FileMark,
+    pub bodies: FileMark,
+    pub contacts: FileMark,
+}
+
+/// Version 1's payload: [`CheckpointData`] without the file marks.
+#[derive(Serialize, Deserialize)]
+struct CheckpointDataV1 {
+    scene_toml: String,
+    taps_done: u64,
+    preparation_steps: u64,
+    preparation_settled: bool,
+    rng_state: u64,
+    rng_inc: u64,
+    world: WorldSnapshot,
 }
 
 /// Why a checkpoint was refused.
@@ -276,7 +321,7 @@ impl fmt::Display for CheckpointError {
             }
             CheckpointError::WrongVersion { found } => write!(
                 f,
-                "checkpoint format version {found}, but this polytap reads version {CHECKPOINT_VERSION}; rerun the run from the start with this version"
+                "checkpoint format version {found}, but this polytap reads versions {CHECKPOINT_VERSION_V1} and {CHECKPOINT_VERSION}; rerun the run from the start with this version"
             ),
             CheckpointError::Truncated { expected, found } => {
                 write!(
@@ -309,18 +354,40 @@ impl From<std::io::Error> for CheckpointError {
     }
 }
 
-/// Encode a checkpoint file.
+/// Encode a checkpoint file (version 2).
 pub fn encode(data: &CheckpointData, fingerprint: &str) -> Vec<u8> {
     let payload = bincode::serde::encode_to_vec(data, bincode::config::standard())
         .expect("checkpoint data always encodes");
+    frame(CHECKPOINT_VERSION, &payload, fingerprint)
+}
+
+/// Encode a checkpoint as version 1 wrote it (without the file marks): for the tests of
+/// reading old checkpoints.
+#[doc(hidden)]
+pub fn encode_v1(data: &CheckpointData, fingerprint: &str) -> Vec<u8> {
+    let v1 = CheckpointDataV1 {
+        scene_toml: data.scene_toml.clone(),
+        taps_done: data.taps_done,
+        preparation_steps: data.preparation_steps,
+        preparation_settled: data.preparation_settled,
+        rng_state: data.rng_state,
+        rng_inc: data.rng_inc,
+        world: data.world.clone(),
+    };
+    let payload = bincode::serde::encode_to_vec(&v1, bincode::config::standard())
+        .expect("checkpoint data always encodes");
+    frame(CHECKPOINT_VERSION_V1, &payload, fingerprint)
+}
+
+fn frame(version: u32, payload: &[u8], fingerprint: &str) -> Vec<u8> {
     let mut out = Vec::with_capacity(payload.len() + 64 + fingerprint.len());
     out.extend_from_slice(CHECKPOINT_MAGIC);
-    out.extend_from_slice(&CHECKPOINT_VERSION.to_le_bytes());
+    out.extend_from_slice(&version.to_le_bytes());
     out.extend_from_slice(&(fingerprint.len() as u32).to_le_bytes());
     out.extend_from_slice(fingerprint.as_bytes());
-    out.extend_from_slice(blake3::hash(&payload).as_bytes());
+    out.extend_from_slice(blake3::hash(payload).as_bytes());
     out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-    out.extend_from_slice(&payload);
+    out.extend_from_slice(payload);
     out
 }
 
@@ -341,7 +408,7 @@ pub fn decode(bytes: &[u8], expected_fingerprint: &str) -> Result<CheckpointData
         return Err(CheckpointError::NotACheckpoint);
     }
     let version = u32::from_le_bytes(take(4)?.try_into().unwrap());
-    if version != CHECKPOINT_VERSION {
+    if version != CHECKPOINT_VERSION && version != CHECKPOINT_VERSION_V1 {
         return Err(CheckpointError::WrongVersion { found: version });
     }
     let flen = u32::from_le_bytes(take(4)?.try_into().unwrap()) as usize;
@@ -370,9 +437,25 @@ pub fn decode(bytes: &[u8], expected_fingerprint: &str) -> Result<CheckpointData
             expected: expected_fingerprint.into(),
         });
     }
-    let (data, used): (CheckpointData, usize) =
-        bincode::serde::decode_from_slice(rest, bincode::config::standard())
-            .map_err(|e| CheckpointError::Decode(e.to_string()))?;
+    let cfg = bincode::config::standard();
+    let bad = |e: bincode::error::DecodeError| CheckpointError::Decode(e.to_string());
+    let (data, used): (CheckpointData, usize) = if version == CHECKPOINT_VERSION_V1 {
+        let (v1, used): (CheckpointDataV1, usize) =
+            bincode::serde::decode_from_slice(rest, cfg).map_err(bad)?;
+        let data = CheckpointData {
+            scene_toml: v1.scene_toml,
+            taps_done: v1.taps_done,
+            preparation_steps: v1.preparation_steps,
+            preparation_settled: v1.preparation_settled,
+            rng_state: v1.rng_state,
+            rng_inc: v1.rng_inc,
+            world: v1.world,
+            files: None,
+        };
+        (data, used)
+    } else {
+        bincode::serde::decode_from_slice(rest, cfg).map_err(bad)?
+    };
     if used != rest.len() {
         return Err(CheckpointError::Decode(
             "trailing bytes after the payload".into(),
@@ -392,19 +475,114 @@ pub fn decode_any(bytes: &[u8]) -> Result<(String, CheckpointData), CheckpointEr
     }
 }
 
-/// Write `bytes` to `path` atomically: a temporary file beside it, fsync, rename, fsync of the
-/// directory. A crash leaves either the old file or the new one, never a mixture.
+/// Write `bytes` to `path` atomically: a temporary file beside it (see [`temp_path`]),
+/// created exclusively (so an existing file of that name is never truncated or followed),
+/// fsync, rename, fsync of the directory. A crash leaves either the old file or the new one,
+/// never a mixture (and at worst a temporary that `--force` recognises).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let tmp = path.with_extension("tmp");
-    {
-        let mut f = std::fs::File::create(&tmp)?;
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let tmp = temp_path(path)?;
+    let written = (|| {
+        let mut f = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)?;
         f.write_all(bytes)?;
-        f.sync_all()?;
+        f.sync_all()
+    })();
+    if let Err(e) = written.and_then(|()| std::fs::rename(&tmp, path)) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
     }
-    std::fs::rename(&tmp, path)?;
     if let Ok(d) = std::fs::File::open(dir) {
         let _ = d.sync_all();
     }
     Ok(())
+}
+
+/// The temporary [`write_atomic`] writes `path` through: `<dir>/.<name>.<pid>.<n>.tmp`, `n`
+/// counting this process's writes (no two writes share one, even of files whose names differ
+/// only in the extension).
+pub fn temp_path(path: &Path) -> std::io::Result<std::path::PathBuf> {
+    static N: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let name = path.file_name().ok_or_else(|| {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!("{} names no file", path.display()),
+        )
+    })?;
+    let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let mut tmp = std::ffi::OsString::from(".");
+    tmp.push(name);
+    tmp.push(format!(".{}.{n}.tmp", std::process::id()));
+    Ok(path.with_file_name(tmp))
+}
+
+/// Whether `file` (a file name) is a temporary [`write_atomic`] left for the file `of`:
+/// `.<of>.<pid>.<n>.tmp`, or the `<stem>.tmp` older versions used.
+pub fn is_temp_of(file: &str, of: &str) -> bool {
+    let old = Path::new(of).with_extension("tmp");
+    if old.to_str() == Some(file) {
+        return true;
+    }
+    let Some(rest) = file
+        .strip_prefix('.')
+        .and_then(|r| r.strip_prefix(of))
+        .and_then(|r| r.strip_prefix('.'))
+        .and_then(|r| r.strip_suffix(".tmp"))
+    else {
+        return false;
+    };
+    let mut parts = rest.split('.');
+    let digits =
+        |p: Option<&str>| p.is_some_and(|p| !p.is_empty() && p.bytes().all(|b| b.is_ascii_digit()));
+    digits(parts.next()) && digits(parts.next()) && parts.next().is_none()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn temporaries_are_recognised_old_and_new() {
+        let t = temp_path(Path::new("run/taps.csv")).unwrap();
+        let name = t.file_name().unwrap().to_str().unwrap();
+        assert!(
+            name.starts_with(".taps.csv.") && name.ends_with(".tmp"),
+            "{name}"
+        );
+        assert!(is_temp_of(name, "taps.csv"));
+        assert!(is_temp_of("taps.tmp", "taps.csv"));
+        assert!(!is_temp_of(name, "scene.toml"));
+        assert!(!is_temp_of(".taps.csv.x.1.tmp", "taps.csv"));
+        assert!(!is_temp_of(".taps.csv.1.tmp", "taps.csv"));
+        assert_ne!(
+            temp_path(Path::new("a")).unwrap(),
+            temp_path(Path::new("a")).unwrap()
+        );
+    }
+
+    #[test]
+    fn an_existing_file_named_like_the_temporary_is_not_truncated() {
+        let d = std::env::temp_dir().join(format!("polytap-wa-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        let target = d.join("x.txt");
+        write_atomic(&target, b"one").unwrap();
+        assert_eq!(std::fs::read(&target).unwrap(), b"one");
+        // Someone's file where the old scheme put its temporary is left alone.
+        std::fs::write(d.join("x.tmp"), b"theirs").unwrap();
+        write_atomic(&target, b"two").unwrap();
+        assert_eq!(std::fs::read(d.join("x.tmp")).unwrap(), b"theirs");
+        assert_eq!(std::fs::read(&target).unwrap(), b"two");
+        let left: Vec<_> = std::fs::read_dir(&d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(left.len(), 2, "{left:?}");
+        let _ = std::fs::remove_dir_all(&d);
+    }
 }
