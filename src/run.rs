@@ -64,7 +64,7 @@ impl From<SessionError> for RunError {
 pub fn start(scene: &ValidScene, dir: &Path, opts: &RunOptions) -> Result<RunEnd, RunError> {
     // The directory's refusals first (read-only), so they do not wait for the placement;
     // `rundir::create` checks again under the lock.
-    rundir::check_new(dir, opts.force)?;
+    rundir::check_new(dir, opts.force, scene.output.states.is_some())?;
     dispatch(scene, dir, None, opts)
 }
 

@@ -41,15 +41,16 @@ pub const LEVELS_FILE: &str = "levels.csv";
 pub const RUN_FILE: &str = "run.json";
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 pub const LOCK_FILE: &str = "run.lock";
-/// Files polytap writes into a run directory (all that `--force` removes, with the `states/`
-/// directory once it is empty).
+/// Files polytap writes into a run directory (all that `--force` removes, with the temporaries
+/// `checkpoint::write_atomic` names `.<file>.<pid>.<n>.tmp` and the `states/` directory once
+/// it is empty).
 pub const RUN_FILES: [&str; 14] = [
     SCENE_FILE,
     TAPS_FILE,
     LEVELS_FILE,
     RUN_FILE,
     CHECKPOINT_FILE,
-    // What `write_atomic` leaves if killed mid-write.
+    // What older versions' `write_atomic` left if killed mid-write.
     "scene.tmp",
     "taps.tmp",
     "levels.tmp",
@@ -169,14 +170,160 @@ pub fn read_scene(dir: &Path) -> Result<ValidScene, RunError> {
 }
 
 /// The checks a new run makes before it places its particles (read-only): `dir` is not a
-/// file, no other run holds it, and without `force` it holds no run.
-pub fn check_new(dir: &Path, force: bool) -> Result<(), RunError> {
+/// file, no other run holds it, without `force` it holds no run, and with `force` everything
+/// it would remove can be removed ([`plan_force`]); `states` is not in the way of a scene
+/// that stores states (`states_wanted`).
+pub fn check_new(dir: &Path, force: bool, states_wanted: bool) -> Result<(), RunError> {
     refuse_non_directory(dir)?;
     if dir.is_dir() {
         RunLock::check(dir)?;
-        if !force {
+        if force {
+            plan_force(dir, states_wanted)?;
+        } else {
             refuse_existing_run(dir)?;
+            check_states_entry(dir, states_wanted, false)?;
         }
+    }
+    Ok(())
+}
+
+/// What `--force` removes from a run directory: polytap's files (each a regular file or a
+/// link, removed as the link), and `states/` once empty.
+#[derive(Debug)]
+pub struct Removal {
+    /// In the order of removal: checkpoint.bin first (an interrupted removal never leaves a
+    /// run that resumes half-cleared), scene.toml last.
+    files: Vec<std::path::PathBuf>,
+    states_dir: Option<std::path::PathBuf>,
+}
+
+/// What `dir`'s `states` is: absent or a real directory are fine; a link never (`--force`
+/// would follow it into another run); a file only when the scene stores no states.
+fn check_states_entry(dir: &Path, states_wanted: bool, force: bool) -> Result<bool, RunError> {
+    let p = dir.join(states::STATES_DIR);
+    let refuse = |what: &str| {
+        RunError::Input(format!(
+            "{} is {what}; {} must be the run's own directory (or absent) — move it away, or choose another --out",
+            p.display(),
+            p.display()
+        ))
+    };
+    match std::fs::symlink_metadata(&p) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(false),
+        Err(e) => Err(RunError::Input(format!("cannot read {}: {e}", p.display()))),
+        Ok(m) if m.file_type().is_dir() => Ok(true),
+        Ok(m) if m.file_type().is_symlink() && (force || states_wanted) => {
+            Err(refuse("a symbolic link"))
+        }
+        Ok(m) if states_wanted => Err(refuse(bounded::type_name(m.file_type()))),
+        Ok(_) => Ok(false),
+    }
+}
+
+/// Plan `--force`'s removal, reading only (lstat, nothing followed): every polytap file and
+/// leftover temporary in `dir` and `dir/states` must be a regular file or a link, else the
+/// whole `--force` is refused, naming the path and what it is, before anything is removed.
+pub fn plan_force(dir: &Path, states_wanted: bool) -> Result<Removal, RunError> {
+    let states_dir = check_states_entry(dir, states_wanted, true)?;
+    let mut names: Vec<String> = RUN_FILES.iter().map(|f| f.to_string()).collect();
+    // The temporaries of this version's write_atomic, beside the files they were for.
+    for (sub, of) in [
+        (
+            "",
+            &[
+                SCENE_FILE,
+                TAPS_FILE,
+                LEVELS_FILE,
+                RUN_FILE,
+                CHECKPOINT_FILE,
+            ][..],
+        ),
+        ("states/", &[states::INDEX_FILE][..]),
+    ] {
+        if sub.is_empty() || states_dir {
+            let Ok(rd) = std::fs::read_dir(dir.join(sub)) else {
+                continue;
+            };
+            for e in rd.flatten() {
+                let n = e.file_name().to_string_lossy().into_owned();
+                if of.iter().any(|f| checkpoint::is_temp_of(&n, f)) {
+                    names.push(format!("{sub}{n}"));
+                }
+            }
+        }
+    }
+    names.sort();
+    names.dedup();
+    // checkpoint.bin first, scene.toml last.
+    names.sort_by_key(|n| match n.as_str() {
+        CHECKPOINT_FILE => 0,
+        SCENE_FILE => 2,
+        _ => 1,
+    });
+    let mut files = Vec::new();
+    for n in names {
+        if n.starts_with("states/") && !states_dir {
+            continue;
+        }
+        let p = dir.join(&n);
+        match std::fs::symlink_metadata(&p) {
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => {
+                return Err(RunError::Input(format!(
+                    "--force cannot remove {}: {e}; nothing was removed",
+                    p.display()
+                )));
+            }
+            Ok(m) if m.file_type().is_file() || m.file_type().is_symlink() => files.push(p),
+            Ok(m) => {
+                return Err(RunError::Input(format!(
+                    "--force cannot remove {}: it is {}, not a file polytap wrote; nothing was removed — move it away, or choose another --out",
+                    p.display(),
+                    bounded::type_name(m.file_type())
+                )));
+            }
+        }
+    }
+    Ok(Removal {
+        files,
+        states_dir: states_dir.then(|| dir.join(states::STATES_DIR)),
+    })
+}
+
+/// Carry out a [`Removal`]: every file is first moved into a staging directory beside them
+/// (same file system); if any move fails, the moved ones are put back and nothing is lost.
+/// Then the staging directory is removed, and `states/` if it is empty.
+fn remove_all(dir: &Path, r: &Removal) -> Result<(), RunError> {
+    if r.files.is_empty() {
+        return Ok(());
+    }
+    let stage = dir.join(format!(".polytap-force-{}", std::process::id()));
+    std::fs::create_dir(&stage).map_err(|e| {
+        RunError::Input(format!(
+            "--force cannot stage the removal in {}: {e}; nothing was removed",
+            stage.display()
+        ))
+    })?;
+    let mut moved: Vec<(&Path, std::path::PathBuf)> = Vec::new();
+    for (k, p) in r.files.iter().enumerate() {
+        let to = stage.join(k.to_string());
+        if let Err(e) = std::fs::rename(p, &to) {
+            for (from, to) in moved.iter().rev() {
+                let _ = std::fs::rename(to, from);
+            }
+            let _ = std::fs::remove_dir(&stage);
+            return Err(RunError::Input(format!(
+                "--force cannot remove {}: {e}; nothing was removed",
+                p.display()
+            )));
+        }
+        moved.push((p, to));
+    }
+    std::fs::remove_dir_all(&stage)
+        .map_err(|e| io_failed("cannot remove the staged files of --force in", &stage, e))?;
+    if let Some(s) = &r.states_dir {
+        // Only if empty: a user's own files in it are left alone.
+        let _ = std::fs::remove_dir(s);
     }
     Ok(())
 }
@@ -213,7 +360,7 @@ pub fn create(dir: &Path, scene: &Scene, force: bool) -> Result<RunLock, RunErro
             return Err(e);
         }
     };
-    if let Err(e) = clear(dir, force) {
+    if let Err(e) = clear(dir, force, scene.output.states.is_some()) {
         drop(lock);
         return Err(e);
     }
@@ -235,19 +382,15 @@ pub fn create(dir: &Path, scene: &Scene, force: bool) -> Result<RunLock, RunErro
     Ok(lock)
 }
 
-/// Clear polytap's files from an existing run directory (`--force`), or refuse it when it
-/// holds a run and `force` is off.
-fn clear(dir: &Path, force: bool) -> Result<(), RunError> {
+/// Clear polytap's files from an existing run directory (`--force`: planned, then removed,
+/// all or nothing), or refuse it when it holds a run and `force` is off.
+fn clear(dir: &Path, force: bool, states_wanted: bool) -> Result<(), RunError> {
     if !force {
-        return refuse_existing_run(dir);
+        refuse_existing_run(dir)?;
+        return check_states_entry(dir, states_wanted, false).map(|_| ());
     }
-    for p in RUN_FILES.iter().map(|f| dir.join(f)).filter(|p| p.exists()) {
-        std::fs::remove_file(&p)
-            .map_err(|e| RunError::Input(format!("--force cannot remove {}: {e}", p.display())))?;
-    }
-    // Only if empty: a user's own files in it are left alone.
-    let _ = std::fs::remove_dir(dir.join(states::STATES_DIR));
-    Ok(())
+    let plan = plan_force(dir, states_wanted)?;
+    remove_all(dir, &plan)
 }
 
 /// Refuse a `--out` that exists and is not a directory.
