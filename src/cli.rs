@@ -524,7 +524,10 @@ pub fn main() -> i32 {
             match status {
                 RunStatus::Done { .. } => EXIT_OK,
                 RunStatus::Failed { .. } => EXIT_FAILED,
-                RunStatus::NotStarted | RunStatus::Partial { .. } => EXIT_INTERRUPTED,
+                RunStatus::NoRun { why } => fail(EXIT_USAGE, why),
+                RunStatus::NotStarted | RunStatus::Partial { .. } | RunStatus::Damaged { .. } => {
+                    EXIT_INTERRUPTED
+                }
             }
         }
         Command::Export { source, xyz, taps } => {
@@ -948,8 +951,9 @@ fn scene_command(cmd: SceneCommand) -> i32 {
 
 /// A scene file, parsed (its values are checked once, after any overrides).
 fn load_scene_file(path: &PathBuf) -> Result<Scene, String> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("cannot read scene file {}: {e}", path.display()))?;
+    let text = crate::bounded::read_string(path, crate::bounded::Kind::Scene)
+        .map_err(|e| format!("cannot read scene file: {e}"))?
+        .ok_or_else(|| format!("cannot read scene file {}: not found", path.display()))?;
     Scene::parse(&text).map_err(|e| format!("{}: {e}", path.display()))
 }
 

@@ -235,13 +235,17 @@ pub fn check_one(
     work: &Path,
     bless: bool,
 ) -> Result<GoldenOutcome, String> {
-    let text = std::fs::read_to_string(scene_path)
-        .map_err(|e| format!("cannot read {}: {e}", scene_path.display()))?;
+    let text = crate::bounded::read_string(scene_path, crate::bounded::Kind::Scene)
+        .map_err(|e| e.to_string())?
+        .ok_or_else(|| format!("cannot read {}: not found", scene_path.display()))?;
     let scene = Scene::from_toml(&text).map_err(|e| format!("{}: {e}", scene_path.display()))?;
     let actual = replay(&scene, work)?;
     let fp = fingerprint(&scene);
     let hashes_path = scene_path.with_extension("hashes");
-    let existing = match std::fs::read_to_string(&hashes_path) {
+    let existing = match crate::bounded::read_string(&hashes_path, crate::bounded::Kind::Hashes)
+        .map_err(|e| e.to_string())?
+        .ok_or(())
+    {
         Ok(t) => {
             Some(GoldenFile::parse(&t).map_err(|e| format!("{}: {e}", hashes_path.display()))?)
         }

@@ -264,7 +264,9 @@ pub struct RunLine {
 pub fn runs_of(out: &Path) -> Result<Vec<RunLine>, String> {
     let tasks = out.join("slurm/tasks.tsv");
     let mut lines = Vec::new();
-    if let Ok(t) = std::fs::read_to_string(&tasks) {
+    if let Some(t) = crate::bounded::read_string(&tasks, crate::bounded::Kind::Tasks)
+        .map_err(|e| e.to_string())?
+    {
         for l in t.lines() {
             let f: Vec<&str> = l.split('\t').collect();
             if f.len() == 4 {
@@ -317,7 +319,10 @@ pub fn collect(out: &Path, resubmit: bool) -> Result<Collected, RunError> {
     for l in &lines {
         match &l.status {
             RunStatus::Done { .. } => {}
-            RunStatus::NotStarted | RunStatus::Partial { .. } => unfinished.push(l.task),
+            RunStatus::NoRun { .. }
+            | RunStatus::NotStarted
+            | RunStatus::Partial { .. }
+            | RunStatus::Damaged { .. } => unfinished.push(l.task),
             RunStatus::Failed { .. } => failed = true,
         }
         let text = l.status.describe();

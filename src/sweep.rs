@@ -131,10 +131,10 @@ impl Manifest {
     /// The manifest in `dir` (`None` if there is none; an unreadable one is an error).
     pub fn read(dir: &Path) -> Result<Option<Manifest>, String> {
         let path = dir.join(MANIFEST_FILE);
-        let text = match std::fs::read_to_string(&path) {
-            Ok(t) => t,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-            Err(e) => return Err(format!("cannot read {}: {e}", path.display())),
+        let text = match crate::bounded::read_string(&path, crate::bounded::Kind::Manifest) {
+            Ok(Some(t)) => t,
+            Ok(None) => return Ok(None),
+            Err(e) => return Err(e.to_string()),
         };
         serde_json::from_str(&text)
             .map(Some)
@@ -211,7 +211,7 @@ pub fn run_jobs(jobs: &[Job], workers: usize, opts: &RunOptions) -> Vec<JobOutco
 
 fn run_one(job: &Job, opts: &RunOptions) -> JobOutcome {
     let status = rundir::info::status(&job.dir);
-    let result = if matches!(status, RunStatus::NotStarted) {
+    let result = if matches!(status, RunStatus::NoRun { .. }) {
         run::start(&job.scene, &job.dir, opts)
     } else {
         // A finished run is kept and a partial or failed one continued from its checkpoint, if

@@ -190,8 +190,10 @@ fn last_checkpoint(source: &Path) -> Result<(ValidScene, CheckpointData), RunErr
     } else {
         source.to_path_buf()
     };
-    let bytes = std::fs::read(&ckpt_path)
-        .map_err(|e| RunError::Input(format!("cannot read {}: {e}", ckpt_path.display())))?;
+    let bytes =
+        crate::bounded::read(&ckpt_path, crate::bounded::Kind::Checkpoint)?.ok_or_else(|| {
+            RunError::Input(format!("cannot read {}: not found", ckpt_path.display()))
+        })?;
     let (_, data) = checkpoint::decode_any(&bytes)
         .map_err(|e| RunError::Input(format!("{}: {e}", ckpt_path.display())))?;
     let scene = Scene::from_toml(&data.scene_toml)

@@ -5,6 +5,7 @@
 #![allow(clippy::float_arithmetic)]
 
 use super::{RUN_FILE, RunError, SCENE_FILE, config_hash, io_failed, polytap_version};
+use crate::bounded::{self, Kind};
 use crate::scene::Scene;
 use crate::state::checkpoint::write_atomic;
 use serde::{Deserialize, Serialize};
@@ -117,8 +118,18 @@ pub fn write(
 /// Where a run directory stands, from its `run.json`.
 #[derive(Clone, Debug, PartialEq)]
 pub enum RunStatus {
-    /// No run here yet.
+    /// No run here: the path is missing, not a directory, a directory without scene.toml, or
+    /// its run.json is not a file polytap reads (a device, a FIFO, …) — `why` says which.
+    NoRun { why: String },
+    /// A run directory (scene.toml) whose run has not started (no run.json yet).
     NotStarted,
+    /// run.json is unreadable or invalid: the counts are taps.csv's rows and the scene's
+    /// schedule. `polytap run --resume` continues it (and rewrites run.json).
+    Damaged {
+        taps_done: u64,
+        total: u64,
+        why: String,
+    },
     /// Finished: every tap done.
     Done { taps: u64 },
     /// Started, not finished (running now, interrupted, stopped at a wall-time limit, or
@@ -136,7 +147,15 @@ impl RunStatus {
     /// One line for people: "done (40 taps)", "interrupted: 12/40 taps", …
     pub fn describe(&self) -> String {
         match self {
+            RunStatus::NoRun { why } => format!("no run here: {why}"),
             RunStatus::NotStarted => "not started".into(),
+            RunStatus::Damaged {
+                taps_done,
+                total,
+                why,
+            } => format!(
+                "{why}; {taps_done}/{total} taps in taps.csv; continue with polytap run --resume, which rewrites it"
+            ),
             RunStatus::Done { taps } => format!("done ({taps} taps)"),
             RunStatus::Partial {
                 taps_done,
@@ -157,24 +176,46 @@ impl RunStatus {
     }
 }
 
-/// The status of the run in `dir`.
+/// The status of the run in `dir` (reading only: run.json, and for a damaged run.json
+/// scene.toml and taps.csv, each bounded).
 pub fn status(dir: &Path) -> RunStatus {
-    let Ok(text) = std::fs::read_to_string(dir.join(RUN_FILE)) else {
-        return if dir.join(SCENE_FILE).exists() {
-            RunStatus::Partial {
-                taps_done: 0,
-                total: 0,
-                state: "starting".into(),
-            }
-        } else {
-            RunStatus::NotStarted
-        };
+    let no_run = |why: String| RunStatus::NoRun { why };
+    match std::fs::metadata(dir) {
+        Err(e) => return no_run(format!("cannot read {}: {e}", dir.display())),
+        Ok(m) if !m.is_dir() => {
+            return no_run(format!(
+                "{} is {}, not a run directory",
+                dir.display(),
+                bounded::type_name(m.file_type())
+            ));
+        }
+        Ok(_) => {}
+    }
+    let text = match bounded::read_string(&dir.join(RUN_FILE), Kind::RunJson) {
+        Err(e) => return no_run(e.to_string()),
+        Ok(Some(t)) => t,
+        Ok(None) => {
+            return if std::fs::symlink_metadata(dir.join(SCENE_FILE)).is_ok() {
+                RunStatus::NotStarted
+            } else {
+                no_run(format!("{} holds no run (no {SCENE_FILE})", dir.display()))
+            };
+        }
     };
-    let Ok(v) = serde_json::from_str::<StatusFields>(&text) else {
-        return RunStatus::Failed {
-            taps_done: 0,
-            error: format!("{} is unreadable", dir.join(RUN_FILE).display()),
-        };
+    let v = match serde_json::from_str::<StatusFields>(&text) {
+        Ok(v) => v,
+        Err(e) => {
+            let taps_done = super::taps::read(dir).map_or(0, |r| r.len() as u64);
+            let total = super::read_scene(dir)
+                .ok()
+                .map(|s| s.schedule().total_taps())
+                .unwrap_or(0);
+            return RunStatus::Damaged {
+                taps_done,
+                total,
+                why: format!("{} is unreadable ({e})", dir.join(RUN_FILE).display()),
+            };
+        }
     };
     match v.status.as_str() {
         "done" if v.taps_done == v.total_taps => RunStatus::Done { taps: v.total_taps },

@@ -16,10 +16,10 @@
 
 use super::taps::TapRow;
 use super::{LEVELS_FILE, RunError, io_failed};
+use crate::bounded::{self, Kind};
 use crate::measure::{self, Stats};
 use crate::protocol::schedule::{Branch, Schedule, format_gamma};
 use crate::state::checkpoint::write_atomic;
-use std::io::BufRead;
 use std::path::Path;
 
 pub const LEVELS_HEADER: &str = "level,gamma,branch,n,mean_phi,std_phi,sem_phi,mean_phi_area,std_phi_area,sem_phi_area,unsettled,tau_phi,sem_phi_corr,thin,mean_sigma_xx,mean_sigma_xy,mean_sigma_yy,mean_pressure,std_pressure,sem_pressure_corr";
@@ -181,13 +181,10 @@ impl Levels {
 /// The rows of the levels.csv in `dir`.
 pub fn read(dir: &Path) -> Result<Vec<LevelRow>, RunError> {
     let path = dir.join(LEVELS_FILE);
-    let f = std::fs::File::open(&path)
-        .map_err(|e| RunError::Input(format!("cannot read {}: {e}", path.display())))?;
-    let mut lines = std::io::BufReader::new(f).lines();
-    let read_err =
-        |e: std::io::Error| RunError::Input(format!("cannot read {}: {e}", path.display()));
+    let f = bounded::open_existing(&path, Kind::Levels)?;
+    let mut lines = bounded::lines(std::io::BufReader::new(f), Kind::Levels, &path);
     let header = match lines.next() {
-        Some(h) => h.map_err(read_err)?,
+        Some(h) => h?,
         None => return Ok(Vec::new()),
     };
     let names: Vec<&str> = header.trim_end().split(',').collect();
@@ -208,7 +205,7 @@ pub fn read(dir: &Path) -> Result<Vec<LevelRow>, RunError> {
     let stress: Option<Vec<usize>> = STRESS.iter().map(|w| find(w)).collect();
     let mut rows = Vec::new();
     for (i, line) in lines.enumerate() {
-        let line = line.map_err(read_err)?;
+        let line = line?;
         if line.is_empty() {
             continue;
         }

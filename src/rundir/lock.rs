@@ -22,7 +22,11 @@ enum Holder {
 
 impl RunLock {
     fn holder(path: &Path) -> Option<Holder> {
-        let text = std::fs::read_to_string(path).ok()?;
+        // Bounded (a lock is a line; a FIFO or device in its place is not waited on): a lock
+        // that cannot be read is one that holds nobody, replaced by `acquire`.
+        let text = crate::bounded::read_string(path, crate::bounded::Kind::Lock)
+            .ok()
+            .flatten()?;
         let mut it = text.split_whitespace();
         let pid = it.next().and_then(|p| p.parse::<u32>().ok());
         let host = it.next().unwrap_or("").to_string();

@@ -1057,18 +1057,14 @@ pub(crate) fn write_atomic(path: &Path, text: &str) -> Result<(), RunError> {
 }
 
 fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<Option<T>, RunError> {
-    match std::fs::read_to_string(path) {
-        Ok(t) => serde_json::from_str(&t).map(Some).map_err(|e| {
+    match crate::bounded::read_string(path, crate::bounded::Kind::TradeoffJson)? {
+        Some(t) => serde_json::from_str(&t).map(Some).map_err(|e| {
             RunError::Input(format!(
                 "{} is not a trade-off result of this version ({e}); remove it to recompute it",
                 path.display()
             ))
         }),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-        Err(e) => Err(RunError::Failed(format!(
-            "cannot read {}: {e}",
-            path.display()
-        ))),
+        None => Ok(None),
     }
 }
 
