@@ -524,7 +524,7 @@ pub fn main() -> i32 {
             match status {
                 RunStatus::Done { .. } => EXIT_OK,
                 RunStatus::Failed { .. } => EXIT_FAILED,
-                RunStatus::NoRun { why } => fail(EXIT_USAGE, why),
+                RunStatus::NoRun { why } => fail(EXIT_USAGE, format_args!("no run here: {why}")),
                 RunStatus::NotStarted | RunStatus::Partial { .. } | RunStatus::Damaged { .. } => {
                     EXIT_INTERRUPTED
                 }

@@ -77,6 +77,21 @@ pub fn resume(dir: &Path, opts: &RunOptions) -> Result<RunEnd, RunError> {
     let lock = RunLock::acquire(dir)?;
     let ckpt = rundir::read_checkpoint(dir, &scene)?;
     let plan = resume::verify_resume(dir, &scene, ckpt.as_ref())?;
+    // A finished run (its checkpoint at the last tap, run.json saying done) is left exactly
+    // as it is: nothing placed, nothing rewritten. (Killed between the last checkpoint and
+    // run.json, it goes on below, which writes levels.csv and run.json.)
+    let total = scene.schedule().total_taps();
+    if ckpt.as_ref().is_some_and(|c| c.taps_done == total)
+        && rundir::info::status(dir) == (rundir::RunStatus::Done { taps: total })
+    {
+        if !opts.quiet {
+            eprintln!(
+                "{}: already finished ({total} taps); nothing to do",
+                dir.display()
+            );
+        }
+        return Ok(RunEnd::Finished);
+    }
     let resumed = Resumed { lock, ckpt, plan };
     dispatch(&scene, dir, Some(resumed), opts)
 }

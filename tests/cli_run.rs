@@ -862,3 +862,93 @@ fn a_bad_checkpoint_is_refused_and_left_untouched() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("not a run directory"), "{}", stderr(&o));
 }
+
+/// Resuming a finished run is a no-op: nothing placed, nothing rewritten (run.json keeps the
+/// steps and wall time of the run that did the work).
+#[test]
+fn a_finished_run_resumed_changes_nothing() {
+    let d = scratch("finished-resume");
+    let out = d.join("run");
+    let o = run(&[
+        "run",
+        "--preset",
+        "tiny",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let before = common::refusal::snapshot(&out);
+    let t = Instant::now();
+    let o = run(&["run", "--resume", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(stderr(&o).contains("already finished"), "{}", stderr(&o));
+    assert!(t.elapsed() < Duration::from_secs(5), "{:?}", t.elapsed());
+    assert_eq!(
+        common::refusal::snapshot(&out),
+        before,
+        "the directory changed"
+    );
+}
+
+/// `status` tells "no run here" (exit 2) from "not started" (3), and a damaged run.json
+/// (3, "unreadable", resumable) from a failed run (1).
+#[test]
+fn status_tells_no_run_from_not_started_and_damaged_from_failed() {
+    let d = scratch("status-kinds");
+    let done = d.join("done");
+    let o = run(&[
+        "run",
+        "--preset",
+        "tiny",
+        "--quiet",
+        "--out",
+        done.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let info = std::fs::read_to_string(done.join("run.json")).unwrap();
+    let with_status = |name: &str, status: &str| {
+        let dir = d.join(name);
+        std::fs::create_dir_all(&dir).unwrap();
+        for f in ["scene.toml", "taps.csv", "levels.csv", "checkpoint.bin"] {
+            std::fs::copy(done.join(f), dir.join(f)).unwrap();
+        }
+        let text = info.replace("\"status\": \"done\"", &format!("\"status\": \"{status}\""));
+        assert!(text.contains(status));
+        std::fs::write(dir.join("run.json"), text).unwrap();
+        dir
+    };
+    let failed = with_status("failed", "failed");
+    let partial = with_status("partial", "interrupted");
+    let damaged = with_status("damaged", "done");
+    std::fs::write(damaged.join("run.json"), "garbage").unwrap();
+    let file = done.join("taps.csv");
+    let empty = d.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let scene_only = d.join("scene-only");
+    std::fs::create_dir_all(&scene_only).unwrap();
+    std::fs::copy(done.join("scene.toml"), scene_only.join("scene.toml")).unwrap();
+    let cases: Vec<(&str, PathBuf, i32, &str)> = vec![
+        ("missing", d.join("nowhere"), 2, "no run here"),
+        ("a file", file, 2, "no run here"),
+        ("an empty directory", empty, 2, "no run here"),
+        ("scene.toml only", scene_only, 3, "not started"),
+        ("run.json garbage", damaged.clone(), 3, "unreadable"),
+        ("failed", failed, 1, "failed"),
+        ("done", done, 0, "done"),
+        ("partial", partial, 3, "interrupted"),
+    ];
+    for (name, dir, code, needle) in cases {
+        let o = run(&["status", dir.to_str().unwrap()]);
+        let all = format!("{}{}", String::from_utf8_lossy(&o.stdout), stderr(&o));
+        assert_eq!(o.status.code(), Some(code), "{name}: {all}");
+        assert!(all.contains(needle), "{name}: {all}");
+        if code == 2 {
+            common::refusal::assert_one_error_line(name, &stderr(&o), needle);
+        }
+    }
+    // The damaged run.json's counts come from taps.csv (6 of the tiny preset's 6 taps), and
+    // it resumes.
+    let o = run(&["status", damaged.to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("6/6 taps"));
+}
