@@ -950,7 +950,7 @@ fn scene_command(cmd: SceneCommand) -> i32 {
 }
 
 /// A scene file, parsed (its values are checked once, after any overrides).
-fn load_scene_file(path: &PathBuf) -> Result<Scene, String> {
+fn load_scene_file(path: &std::path::Path) -> Result<Scene, String> {
     let text = crate::bounded::read_string(path, crate::bounded::Kind::Scene)
         .map_err(|e| format!("cannot read scene file: {e}"))?
         .ok_or_else(|| format!("cannot read scene file {}: not found", path.display()))?;
