@@ -17,6 +17,8 @@ macro_rules! warn {
     ($($t:tt)*) => { $crate::cli::warn_line(format_args!($($t)*)) };
 }
 
+#[cfg(feature = "app")]
+pub mod bounded;
 pub mod broadphase;
 #[cfg(feature = "app")]
 pub mod cli;

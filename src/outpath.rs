@@ -165,7 +165,7 @@ fn check_file(t: &Target, flag: &str) -> Result<(), RunError> {
             Ok(m) => {
                 return Err(RunError::Input(format!(
                     "{flag} {shown}: {} is {}, not a directory",
-                    show(&parent),
+                    show(parent),
                     node_kind(&m)
                 )));
             }
@@ -190,7 +190,7 @@ pub fn file_target(p: &Path, flag: &str) -> Result<Target, RunError> {
     {
         return Err(RunError::Input(format!(
             "{flag} {} names a directory; give the path of a file",
-            show(&p)
+            show(p)
         )));
     }
     let abs = normalise(p, true).map_err(|e| io_error(flag, p, e))?;
@@ -204,8 +204,8 @@ pub fn file_target(p: &Path, flag: &str) -> Result<Target, RunError> {
     {
         return Err(RunError::Input(format!(
             "{flag} {}: the directory {} does not exist",
-            show(&p),
-            show(&parent)
+            show(p),
+            show(parent)
         )));
     }
     Ok(t)
@@ -220,7 +220,7 @@ pub fn dir_target(p: &Path, flag: &str) -> Result<Target, RunError> {
         )));
     }
     let abs = normalise(p, false).map_err(|e| io_error(flag, p, e))?;
-    let shown = show(&p);
+    let shown = show(p);
     if is_run_dir(&abs) {
         return Err(RunError::Input(format!(
             "{flag} {shown} is the directory of one run (it holds scene.toml and run.json); give a directory of its own"
@@ -247,7 +247,7 @@ pub fn dir_target(p: &Path, flag: &str) -> Result<Target, RunError> {
             {
                 return Err(RunError::Input(format!(
                     "{flag} {shown}: {} is not a directory",
-                    show(&a)
+                    show(a)
                 )));
             }
         }
@@ -270,7 +270,7 @@ pub fn run_target(p: &Path) -> Result<Target, RunError> {
     if let Some(run) = owning_run(&abs) {
         return Err(RunError::Input(format!(
             "--out {} is inside the run in {}; choose a directory outside it",
-            show(&p),
+            show(p),
             show(&run)
         )));
     }
@@ -298,10 +298,10 @@ pub fn io_error(what: &str, path: &Path, e: io::Error) -> RunError {
     let msg = if e.kind() == ErrorKind::NotADirectory {
         format!(
             "{what} {}: a part of that path is a file, not a directory",
-            show(&path)
+            show(path)
         )
     } else {
-        format!("{what} {}: {e}", show(&path))
+        format!("{what} {}: {e}", show(path))
     };
     match e.kind() {
         ErrorKind::NotFound
