@@ -276,7 +276,7 @@ pub fn runs_of(out: &Path) -> Result<Vec<RunLine>, String> {
                 lines.push(RunLine {
                     task,
                     name: f[1].into(),
-                    status: rundir::info::status(Path::new(f[3])),
+                    status: rundir::info::planned_status(Path::new(f[3])),
                 });
             }
         }
@@ -292,7 +292,7 @@ pub fn runs_of(out: &Path) -> Result<Vec<RunLine>, String> {
         let name = r.name.clone();
         lines.push(RunLine {
             task: i,
-            status: rundir::info::status(&out.join("runs").join(&name)),
+            status: rundir::info::planned_status(&out.join("runs").join(&name)),
             name,
         });
     }

@@ -176,6 +176,17 @@ impl RunStatus {
     }
 }
 
+/// The status of a run a sweep plans in `dir` (`collect`): as [`status`], but a directory
+/// that does not hold a scene yet (or is not there yet) is a run not started, not a mistake.
+pub fn planned_status(dir: &Path) -> RunStatus {
+    match status(dir) {
+        RunStatus::NoRun { .. } if std::fs::symlink_metadata(dir.join(SCENE_FILE)).is_err() => {
+            RunStatus::NotStarted
+        }
+        s => s,
+    }
+}
+
 /// The status of the run in `dir` (reading only: run.json, and for a damaged run.json
 /// scene.toml and taps.csv, each bounded).
 pub fn status(dir: &Path) -> RunStatus {
