@@ -9,7 +9,7 @@
 //! refusal is a [`RunError::Input`] (exit 2) naming the file, what it is, and what is allowed:
 //! a symlink to /dev/zero is "a character device", not an endless read.
 
-use crate::rundir::RunError;
+use crate::error::RunError;
 use std::fs::File;
 use std::io::{BufRead, Read};
 use std::os::unix::fs::{FileTypeExt, OpenOptionsExt};

@@ -30,6 +30,8 @@ pub mod constraint;
 pub mod contact;
 pub mod container;
 #[cfg(feature = "app")]
+pub mod error;
+#[cfg(feature = "app")]
 pub mod estimate;
 #[doc(hidden)]
 pub mod fuzzing;

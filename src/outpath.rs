@@ -19,7 +19,8 @@
 //! bad name) is [`RunError::Input`] (exit 2); anything else that fails while writing — a full
 //! disk, an I/O error — is [`RunError::Failed`] (exit 1).
 
-use crate::rundir::{RUN_FILES, RunError};
+use crate::error::RunError;
+use crate::rundir::RUN_FILES;
 use std::fs::{self, File, OpenOptions};
 use std::io::{self, ErrorKind, Write};
 use std::os::unix::fs::FileTypeExt;

@@ -30,9 +30,8 @@ pub use lock::RunLock;
 use crate::bounded::{self, Kind};
 use crate::num::ScalarKind;
 use crate::scene::{Scene, ValidScene};
-use crate::state::checkpoint::{self, CheckpointData, CheckpointError, FileMark, write_atomic};
+use crate::state::checkpoint::{self, CheckpointData, FileMark, write_atomic};
 use crate::state::hash::StateHash;
-use core::fmt;
 use std::path::Path;
 
 pub const SCENE_FILE: &str = "scene.toml";
@@ -100,31 +99,7 @@ impl Digest {
     }
 }
 
-/// Why a run could not go on.
-#[derive(Debug)]
-pub enum RunError {
-    /// A user mistake: bad scene, existing directory, bad checkpoint. Nothing was changed.
-    Input(String),
-    /// The simulation or the file system failed during the run.
-    Failed(String),
-}
-
-impl fmt::Display for RunError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            RunError::Input(m) | RunError::Failed(m) => f.write_str(m),
-        }
-    }
-}
-
-impl std::error::Error for RunError {}
-
-/// Checkpoint problems surface as input errors (the user pointed at a bad file).
-impl From<CheckpointError> for RunError {
-    fn from(e: CheckpointError) -> Self {
-        RunError::Input(e.to_string())
-    }
-}
+pub use crate::error::RunError;
 
 pub(crate) fn io_failed(what: &str, path: &Path, e: std::io::Error) -> RunError {
     RunError::Failed(format!("{what} {}: {e}", path.display()))

@@ -35,26 +35,23 @@ pub struct ResumePlan {
     pub note: Option<String>,
 }
 
-/// The stored states a resume keeps: the index's bytes, and the lengths the two `.csv.gz`
-/// files are cut to, each with the digest of what is kept.
-#[derive(Debug)]
-pub struct StatesPlan {
-    pub index: Vec<u8>,
-    pub index_digest: Digest,
-    pub bodies: Digest,
-    pub contacts: Digest,
-}
+pub use super::states::StatesPlan;
 
-impl StatesPlan {
-    /// Nothing stored yet (a run without a checkpoint).
-    pub fn fresh() -> StatesPlan {
-        let index = format!("{INDEX_HEADER}\n").into_bytes();
-        StatesPlan {
-            index_digest: Digest::of(&index),
-            index,
-            bodies: Digest::default(),
-            contacts: Digest::default(),
-        }
+/// [`StatesWriter::open`] lives here, beside the check it runs, so that `states.rs` (the
+/// writer) does not depend on this module (which reads the states' format).
+impl states::StatesWriter {
+    /// Open the states of the run in `run` for appending: `done` is the checkpoint's tap
+    /// count (`None` when the run has no checkpoint yet: nothing is stored). Checked as a
+    /// version-1 checkpoint's states are ([`verify_states`]): rows beyond `done` are
+    /// dropped and the `.csv.gz` files cut to match; missing or duplicated rows up to it (an
+    /// edited directory) are refused, naming the taps.
+    pub fn open(
+        run: &Path,
+        every: u64,
+        done: Option<u64>,
+    ) -> Result<states::StatesWriter, RunError> {
+        let plan = verify_states(run, every, done, None)?;
+        Self::resume(run, every, plan)
     }
 }
 

@@ -44,7 +44,6 @@
 //! 0.9.1 as Cargo.lock pins them).
 #![allow(clippy::float_arithmetic)]
 
-use super::resume::{self, StatesPlan};
 use super::{Digest, RunError, io_failed};
 use crate::bounded::{self, Kind};
 use crate::contact::{WALL_FLOOR, WALL_LEFT, WALL_RIGHT};
@@ -210,6 +209,29 @@ fn member(text: &str) -> Vec<u8> {
     gz.finish().expect("compressing into memory cannot fail")
 }
 
+/// The stored states a resume keeps: the index's bytes, and the lengths the two `.csv.gz`
+/// files are cut to, each with the digest of what is kept.
+#[derive(Debug)]
+pub struct StatesPlan {
+    pub index: Vec<u8>,
+    pub index_digest: Digest,
+    pub bodies: Digest,
+    pub contacts: Digest,
+}
+
+impl StatesPlan {
+    /// Nothing stored yet (a run without a checkpoint).
+    pub fn fresh() -> StatesPlan {
+        let index = format!("{INDEX_HEADER}\n").into_bytes();
+        StatesPlan {
+            index_digest: Digest::of(&index),
+            index,
+            bodies: Digest::default(),
+            contacts: Digest::default(),
+        }
+    }
+}
+
 /// Appends the states of a run (see the module's documentation for the layout), keeping the
 /// running digests of its three files (the marks a checkpoint records).
 pub struct StatesWriter {
@@ -222,16 +244,6 @@ pub struct StatesWriter {
 }
 
 impl StatesWriter {
-    /// Open the states of the run in `run` for appending: `done` is the checkpoint's tap
-    /// count (`None` when the run has no checkpoint yet: nothing is stored). Checked as a
-    /// version-1 checkpoint's states are ([`resume::verify_states`]): rows beyond `done` are
-    /// dropped and the `.csv.gz` files cut to match; missing or duplicated rows up to it (an
-    /// edited directory) are refused, naming the taps.
-    pub fn open(run: &Path, every: u64, done: Option<u64>) -> Result<StatesWriter, RunError> {
-        let plan = resume::verify_states(run, every, done, None)?;
-        Self::resume(run, every, plan)
-    }
-
     /// Go on from what a resume verified (`plan`): the index rewritten to the verified rows,
     /// the `.csv.gz` files cut to the verified bytes (created only when nothing is stored).
     pub fn resume(run: &Path, every: u64, plan: StatesPlan) -> Result<StatesWriter, RunError> {
