@@ -23,9 +23,7 @@ use crate::error::RunError;
 use crate::rundir::RUN_FILES;
 use std::fs::{self, File, OpenOptions};
 use std::io::{self, ErrorKind, Write};
-use std::os::unix::fs::FileTypeExt;
 use std::path::{Component, Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 
 /// A checked output path: `abs` is where the bytes go, `shown` the path as the user gave it
 /// (for messages).
@@ -55,7 +53,7 @@ fn run_owned(name: &str) -> bool {
 }
 
 /// Is `dir` a live run directory (one `polytap run` made or is making)?
-pub fn is_run_dir(dir: &Path) -> bool {
+fn is_run_dir(dir: &Path) -> bool {
     ["run.json", "checkpoint.bin", "run.lock"]
         .iter()
         .any(|f| fs::symlink_metadata(dir.join(f)).is_ok())
@@ -64,22 +62,7 @@ pub fn is_run_dir(dir: &Path) -> bool {
 
 /// What kind of node `m` is, in words, for a refusal.
 fn node_kind(m: &fs::Metadata) -> &'static str {
-    let t = m.file_type();
-    if t.is_symlink() {
-        "a symbolic link"
-    } else if t.is_dir() {
-        "a directory"
-    } else if t.is_fifo() {
-        "a FIFO"
-    } else if t.is_socket() {
-        "a socket"
-    } else if t.is_char_device() {
-        "a character device"
-    } else if t.is_block_device() {
-        "a block device"
-    } else {
-        "a regular file"
-    }
+    crate::bounded::type_name(m.file_type())
 }
 
 /// `p` made absolute and normalised: the deepest prefix of it that exists is canonicalised
@@ -177,8 +160,7 @@ fn check_file(t: &Target, flag: &str) -> Result<(), RunError> {
     Ok(())
 }
 
-/// An output file (`--xyz`, `render --out`, …): checked, not created. Its directory must exist
-/// unless the caller creates it with [`create_parent`].
+/// An output file (`--xyz`, `render --out`, …): checked, not created. Its directory must exist.
 pub fn file_target(p: &Path, flag: &str) -> Result<Target, RunError> {
     if p.as_os_str().is_empty() {
         return Err(RunError::Input(format!(
@@ -286,14 +268,6 @@ pub fn create_dirs(t: &Target) -> Result<(), RunError> {
     fs::create_dir_all(&t.abs).map_err(|e| io_error("cannot create", &t.shown, e))
 }
 
-/// Create the parent directory of the file target `t`.
-pub fn create_parent(t: &Target) -> Result<(), RunError> {
-    match t.abs.parent() {
-        Some(p) => fs::create_dir_all(p).map_err(|e| io_error("cannot create", p, e)),
-        None => Ok(()),
-    }
-}
-
 /// The one rule from an I/O error to an exit code (see the module's `//!`).
 pub fn io_error(what: &str, path: &Path, e: io::Error) -> RunError {
     let msg = if e.kind() == ErrorKind::NotADirectory {
@@ -330,8 +304,6 @@ fn show(p: &Path) -> String {
     }
 }
 
-static TEMP_SEQ: AtomicU64 = AtomicU64::new(0);
-
 /// A file being written beside its target, renamed over it by [`Staged::commit`]; removed if
 /// dropped uncommitted.
 pub struct Staged {
@@ -343,14 +315,11 @@ pub struct Staged {
 impl Staged {
     /// A fresh temporary beside `t` (created exclusively: never an existing file).
     pub fn create(t: &Target) -> Result<Staged, RunError> {
-        let dir = t.abs.parent().unwrap_or(Path::new("/"));
-        let name = t
-            .abs
-            .file_name()
-            .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
         loop {
-            let n = TEMP_SEQ.fetch_add(1, Ordering::Relaxed);
-            let tmp = dir.join(format!(".{name}.{}.{n}.tmp", std::process::id()));
+            // The temporary's name is the project's one (`checkpoint::temp_path`), so `--force`
+            // and `is_temp_of` know it; a fresh `n` on every call.
+            let tmp = crate::state::checkpoint::temp_path(&t.abs)
+                .map_err(|e| io_error("cannot write", &t.shown, e))?;
             match OpenOptions::new().write(true).create_new(true).open(&tmp) {
                 Ok(file) => {
                     return Ok(Staged {

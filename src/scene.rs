@@ -1020,11 +1020,18 @@ fn finite_in(key: &str, v: f64, lo: f64, hi: f64, hi_is: &str) -> Result<(), Sce
 
 /// A string value from a file as a message shows it: quoted, and cut after 40 characters.
 pub fn clip(s: &str) -> String {
-    if s.chars().count() <= 40 {
+    clip_to(s, 40)
+}
+
+/// A user's value as a message shows it: quoted with escapes, cut after `keep` characters
+/// (with the length said).
+pub fn clip_to(s: &str, keep: usize) -> String {
+    let n = s.chars().count();
+    if n <= keep {
         format!("{s:?}")
     } else {
-        let head: String = s.chars().take(40).collect();
-        format!("{head:?}… ({} characters)", s.chars().count())
+        let head: String = s.chars().take(keep).collect();
+        format!("{head:?}… ({n} characters)")
     }
 }
 

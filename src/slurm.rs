@@ -25,6 +25,7 @@
 use crate::outpath;
 use crate::reproduce::{self, plan};
 use crate::rundir::{self, RunError, RunStatus};
+use crate::scene::clip_to as clip;
 use crate::sweep::Job;
 use std::fmt::Write as _;
 use std::path::{Component, Path, PathBuf};
@@ -93,17 +94,6 @@ fn header(pairs: &[(&'static str, Sbatch)]) -> String {
         let _ = writeln!(h, "#SBATCH --{key}={v}");
     }
     h
-}
-
-/// A user's value as a message shows it: quoted with escapes, cut after `keep` characters.
-fn clip(s: &str, keep: usize) -> String {
-    let n = s.chars().count();
-    if n <= keep {
-        format!("{s:?}")
-    } else {
-        let head: String = s.chars().take(keep).collect();
-        format!("{head:?}… ({n} characters)")
-    }
 }
 
 /// A character as a message names it: escaped when it is invisible, with its code point.

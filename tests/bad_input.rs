@@ -565,14 +565,6 @@ fn finished_run(root: &Path) -> PathBuf {
     run
 }
 
-fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap() {
-        let e = e.unwrap();
-        std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
-    }
-}
-
 /// Run directories and checkpoints that cannot be continued.
 #[test]
 fn damaged_run_directories_are_refused_and_left_as_they_were() {
@@ -702,7 +694,7 @@ fn damaged_run_directories_are_refused_and_left_as_they_were() {
     ];
     for (i, (name, damage, args, needle)) in cases.into_iter().enumerate() {
         let dir = root.join(format!("case{i}"));
-        copy_dir(&template, &dir);
+        common::copy_tree(&template, &dir);
         damage(&dir);
         let args: Vec<String> = args.iter().map(|s| s.to_string()).collect();
         expect_refused(name, &dir, &args, needle);

@@ -34,18 +34,6 @@ fn sweep(root: &Path) -> PathBuf {
     s
 }
 
-fn copy_tree(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap() {
-        let e = e.unwrap();
-        if e.file_type().unwrap().is_dir() {
-            copy_tree(&e.path(), &to.join(e.file_name()));
-        } else {
-            std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
-        }
-    }
-}
-
 /// Keep the header and the first `k` rows of a run's taps.csv.
 fn keep_taps(run: &Path, k: usize) {
     let p = run.join("taps.csv");
@@ -76,7 +64,7 @@ const CASES: &[(&str, Damage, &str)] = &[
         "a run counted twice (no plan)",
         |s| {
             std::fs::remove_file(s.join("sweep.json")).unwrap();
-            copy_tree(&s.join("runs/n04"), &s.join("runs/n04-copy"));
+            common::copy_tree(&s.join("runs/n04"), &s.join("runs/n04-copy"));
         },
         "n04-copy is the same scene as n04",
     ),
@@ -88,7 +76,7 @@ fn figures_refuse_unfinished_duplicated_and_unreadable_runs() {
     let template = sweep(&root);
     for (i, (name, damage, needle)) in CASES.iter().enumerate() {
         let s = root.join(format!("case{i}"));
-        copy_tree(&template, &s);
+        common::copy_tree(&template, &s);
         damage(&s);
         let out = root.join(format!("out{i}"));
         let args: Vec<String> = ["figures", "--from", s.to_str().unwrap(), "--out"]
@@ -170,8 +158,8 @@ fn runs_outside_the_plan_are_left_out_with_a_note() {
     let root = scratch("plan");
     let template = sweep(&root);
     let s = root.join("extra");
-    copy_tree(&template, &s);
-    copy_tree(&s.join("runs/n04"), &s.join("runs/n04-extra"));
+    common::copy_tree(&template, &s);
+    common::copy_tree(&s.join("runs/n04"), &s.join("runs/n04-extra"));
     for args in [
         vec![
             "figures".to_string(),

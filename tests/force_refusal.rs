@@ -27,19 +27,6 @@ fn finished(dir: &Path) {
     assert_eq!(run::start(&s, dir, &o).unwrap(), RunEnd::Finished);
 }
 
-fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap() {
-        let e = e.unwrap();
-        let t = to.join(e.file_name());
-        if e.file_type().unwrap().is_dir() {
-            copy_dir(&e.path(), &t);
-        } else {
-            std::fs::copy(e.path(), t).unwrap();
-        }
-    }
-}
-
 fn args(states: bool) -> Vec<String> {
     let mut a: Vec<String> = [
         "run", "--preset", "tiny", "--quiet", "--out", "{dir}", "--force",
@@ -59,7 +46,7 @@ fn a_refused_force_removes_nothing() {
     let template = root.join("template");
     finished(&template);
     let other = root.join("other");
-    copy_dir(&template, &other);
+    common::copy_tree(&template, &other);
     let other_states: PathBuf = other.join(STATES_DIR);
     type Damage = Box<dyn Fn(&Path)>;
     let cases: Vec<(&str, Damage, bool, &str)> = vec![
@@ -141,7 +128,7 @@ fn a_refused_force_removes_nothing() {
     let watch: Vec<&Path> = watch.iter().map(PathBuf::as_path).collect();
     for (i, (name, damage, states, needle)) in cases.into_iter().enumerate() {
         let dir = root.join(format!("case{i}"));
-        copy_dir(&template, &dir);
+        common::copy_tree(&template, &dir);
         damage(&dir);
         expect_refused_watching(bin(), name, &dir, &watch, &args(states), 2, needle);
     }

@@ -50,19 +50,6 @@ fn templates(root: &Path) -> (PathBuf, PathBuf) {
     (partial, whole)
 }
 
-fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap() {
-        let e = e.unwrap();
-        let t = to.join(e.file_name());
-        if e.file_type().unwrap().is_dir() {
-            copy_dir(&e.path(), &t);
-        } else {
-            std::fs::copy(e.path(), t).unwrap();
-        }
-    }
-}
-
 /// The lines of a file, each with its newline.
 fn lines(p: &Path) -> Vec<String> {
     std::fs::read_to_string(p)
@@ -119,7 +106,7 @@ fn a_resume_refuses_every_kind_of_edit_and_changes_nothing() {
     let root = scratch("resume_tamper", "refused");
     let (partial, _) = templates(&root);
     let other = root.join("other");
-    copy_dir(&partial, &other);
+    common::copy_tree(&partial, &other);
     let other_states = other.join(STATES_DIR);
     assert_eq!(lines(&taps(&partial)).len(), 4, "header and taps 1..=3");
     assert_eq!(lines(&index(&partial)).len(), 3, "header and taps 0, 2");
@@ -331,7 +318,7 @@ fn a_resume_refuses_every_kind_of_edit_and_changes_nothing() {
     ];
     for (i, (name, damage, needle)) in cases.into_iter().enumerate() {
         let dir = root.join(format!("case{i}"));
-        copy_dir(&partial, &dir);
+        common::copy_tree(&partial, &dir);
         damage(&dir);
         expect_refused_watching(
             bin(),

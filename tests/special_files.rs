@@ -20,14 +20,6 @@ fn finished(dir: &Path) {
     assert_eq!(run::start(&s, dir, &o).unwrap(), RunEnd::Finished);
 }
 
-fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap() {
-        let e = e.unwrap();
-        std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
-    }
-}
-
 fn mkfifo(p: &Path) {
     let _ = std::fs::remove_file(p);
     let c = std::ffi::CString::new(p.to_str().unwrap()).unwrap();
@@ -128,7 +120,7 @@ fn special_files_in_a_run_directory_are_refused_not_read() {
     ];
     for (i, (name, make, args, needle)) in cases.into_iter().enumerate() {
         let dir = root.join(format!("case{i}"));
-        copy_dir(&template, &dir);
+        common::copy_tree(&template, &dir);
         make(&dir);
         expect_refused_watching(bin(), name, &dir, &[], &args, 2, needle);
     }

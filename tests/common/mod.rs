@@ -32,6 +32,20 @@ pub fn scratch_path(group: &str, name: &str) -> PathBuf {
     d
 }
 
+/// Copy the tree `from` into `to` (directories and regular files; `to` created).
+pub fn copy_tree(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        let t = to.join(e.file_name());
+        if e.file_type().unwrap().is_dir() {
+            copy_tree(&e.path(), &t);
+        } else {
+            std::fs::copy(e.path(), t).unwrap();
+        }
+    }
+}
+
 /// [`scratch_path`], created empty.
 pub fn scratch(group: &str, name: &str) -> PathBuf {
     let d = scratch_path(group, name);
